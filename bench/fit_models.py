@@ -11,13 +11,14 @@ per DOF, start and goal the recorded ones, open-loop rollout on the recording's 
 
 Usage::
 
-    python bench/fit_models.py [--data /work/shared/data] [--json] [--no-dmp] [--limit N]
+    python bench/fit_models.py [--data /work/shared/data] [--json] [--no-dmp] [--limit N] [--jobs N]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 import warnings
@@ -25,7 +26,6 @@ from pathlib import Path
 
 import numpy as np
 
-from tfs.datasets import iter_arm_recordings
 from tfs.model import fit_model
 from tfs.replay import relative_rmse, replay
 
@@ -57,69 +57,130 @@ def _dmp_errors(rec) -> np.ndarray:
     return relative_rmse(Q, Y[:T])
 
 
+def _load(path: Path):
+    from tfs.datasets import load_ue_adl, load_ui_prmd
+
+    return load_ue_adl(path) if path.suffix == ".csv" else load_ui_prmd(path)
+
+
+def _ours(path: Path) -> dict:
+    """Fit and replay one recording (in a worker process): per-DOF relative errors, or the failure."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rec = _load(path)
+        t0 = time.perf_counter()
+        try:
+            model = fit_model(rec)
+            plan = replay(model)
+        except Exception as exc:  # noqa: BLE001 - a benchmark records every failure
+            return {"failure": f"{type(exc).__name__}: {exc}", "time_s": time.perf_counter() - t0}
+        dt = time.perf_counter() - t0
+        err = relative_rmse(rec.angles_rad, plan.theta)
+        still = np.abs(plan.theta - rec.angles_rad).max(axis=0)
+    return {"names": list(rec.joint_names), "err": err.tolist(), "still": still.tolist(), "time_s": dt}
+
+
+def _theirs(path: Path) -> dict:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rec = _load(path)
+        try:
+            return {"err": _dmp_errors(rec).tolist()}
+        except Exception as exc:  # noqa: BLE001
+            return {"failure": str(exc)}
+
+
+def _pool_map(fn, items, jobs: int):
+    if jobs <= 1:
+        return [fn(x) for x in items]
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=jobs) as ex:
+        return list(ex.map(fn, items, chunksize=4))
+
+
+def _files(root: Path) -> list:
+    """The benchmark set (tfs.datasets.iter_arm_recordings' files), skipping files that are no recording."""
+    from tfs.datasets import arm_recording_files
+    from tfs.recording import RecordingError
+
+    out = []
+    for f in arm_recording_files(root):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                _load(f)
+        except RecordingError:
+            continue  # m10_s05_e09_angles_inc holds a single frame
+        out.append(f)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default=str(DEFAULT_DATA), help="folder with ue-adl/ and ui-prmd/")
     ap.add_argument("--json", action="store_true", help="print one JSON object only")
     ap.add_argument("--no-dmp", action="store_true", help="skip the movement_primitives comparison")
     ap.add_argument("--limit", type=int, default=0, help="only the first N recordings (0: all)")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                    help="worker processes (default: the number of CPUs; 1: in this process)")
     args = ap.parse_args(argv)
+    root = Path(args.data)
+    files = _files(root)
+    if args.limit:
+        files = files[: args.limit]
+    if not files:
+        print(f"bench/fit_models.py: no recordings under {root} (need ue-adl/ and ui-prmd/); pass --data DIR",
+              file=sys.stderr)
+        return 2
+    _ours(files[0])  # compiles the stepper into the cache once (a one-off), so the workers only load it
+    t0 = time.perf_counter()
+    results = _pool_map(_ours, files, args.jobs)
+    wall = time.perf_counter() - t0
 
     ours: dict[str, list] = {}
-    theirs: dict[str, list] = {}
     failures, no_motion, worst = [], [], []
-    n_rec = 0
-    t_ours = t_dmp = 0.0
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        for rel, rec in iter_arm_recordings(args.data):
-            if args.limit and n_rec >= args.limit:
-                break
-            n_rec += 1
-            ds = rel.split("/")[0]
-            t0 = time.perf_counter()
-            try:
-                model = fit_model(rec)
-                plan = replay(model)
-                err = relative_rmse(rec.angles_rad, plan.theta)
-            except Exception as exc:  # noqa: BLE001 - a benchmark records every failure
-                failures.append(f"{rel}: {type(exc).__name__}: {exc}")
-                t_ours += time.perf_counter() - t0
+    for f, res in zip(files, results):
+        rel = f.relative_to(root).as_posix()
+        ds = rel.split("/")[0]
+        if "failure" in res:
+            failures.append(f"{rel}: {res['failure']}")
+            continue
+        for name, e, still in zip(res["names"], res["err"], res["still"]):
+            if np.isnan(e):
+                no_motion.append(f"{rel}:{name} (max |error| {still:.3g} rad)")
                 continue
-            t_ours += time.perf_counter() - t0
-            for d, e in enumerate(err):
-                if np.isnan(e):
-                    still = float(np.abs(plan.theta[:, d] - rec.angles_rad[:, d]).max())
-                    no_motion.append(f"{rel}:{rec.joint_names[d]} (max |error| {still:.3g} rad)")
-                    continue
-                ours.setdefault(ds, []).append(float(e))
-                worst.append((float(e), f"{rel}:{rec.joint_names[d]}"))
-            if not args.no_dmp:
-                t1 = time.perf_counter()
-                try:
-                    for e in _dmp_errors(rec):
-                        if not np.isnan(e):
-                            theirs.setdefault(ds, []).append(float(e))
-                except Exception as exc:  # noqa: BLE001
-                    theirs.setdefault("failures", []).append(f"{rel}: {exc}")
-                t_dmp += time.perf_counter() - t1
-    all_ours = [e for k, v in ours.items() for e in v]
+            ours.setdefault(ds, []).append(float(e))
+            worst.append((float(e), f"{rel}:{name}"))
+    all_ours = [e for v in ours.values() for e in v]
     result = {
-        "recordings": n_rec,
+        "recordings": len(files),
         "dof_trials": len(all_ours),
         "ours": {**_stats(all_ours), "per_dataset": {k: _stats(v) for k, v in sorted(ours.items())}},
         "failures": failures,
         "no_motion_dofs": no_motion,
-        "total_time_s": t_ours,
-        "worst_5": [f"{e * 100:.3f}% {name}" for e, name in sorted(worst)[-5:]],
+        "total_time_s": wall,
+        "jobs": args.jobs,
+        "cpu_time_s": float(sum(r["time_s"] for r in results)),
+        "worst_10": [f"{e * 100:.3f}% {name}" for e, name in sorted(worst)[-10:]],
     }
     if not args.no_dmp:
-        all_theirs = [e for k, v in theirs.items() if k != "failures" for e in v]
+        t1 = time.perf_counter()
+        theirs_res = _pool_map(_theirs, files, args.jobs)
+        theirs: dict[str, list] = {}
+        dmp_fail = []
+        for f, res in zip(files, theirs_res):
+            rel = f.relative_to(root).as_posix()
+            if "failure" in res:
+                dmp_fail.append(f"{rel}: {res['failure']}")
+                continue
+            theirs.setdefault(rel.split("/")[0], []).extend(float(e) for e in res["err"] if not np.isnan(e))
+        all_theirs = [e for v in theirs.values() for e in v]
         result["movement_primitives_dmp"] = {
             **_stats(all_theirs),
-            "per_dataset": {k: _stats(v) for k, v in sorted(theirs.items()) if k != "failures"},
-            "failures": theirs.get("failures", []),
-            "total_time_s": t_dmp,
+            "per_dataset": {k: _stats(v) for k, v in sorted(theirs.items())},
+            "failures": dmp_fail,
+            "total_time_s": time.perf_counter() - t1,
         }
     print(json.dumps(result, indent=None if args.json else 1))
     if not args.json and not args.no_dmp:

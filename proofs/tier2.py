@@ -23,6 +23,7 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
+from tfs.codegen import compiled_functions
 from tfs.dynamics import dof_function
 from tfs.params import PAPER, TFSParams
 
@@ -50,13 +51,24 @@ def _jac_functions(n: int) -> tuple[ca.Function, ca.Function]:
     pars = [w, G, tau, gamma, eps, beta, mu]
     xd, vd, theta, _ = f(x, v, w, G, thR, tau, gamma, eps, beta, mu)
     z = ca.vertcat(x, v)
-    J_blocked = ca.Function("J_blocked", [x, v, thR] + pars, [ca.jacobian(ca.vertcat(xd, vd), z)])
+    J_blocked = ca.Function("J_blocked", [x, v, thR] + pars, [ca.densify(ca.jacobian(ca.vertcat(xd, vd), z))])
     xd2, vd2, theta2, _ = f(x, v, w, G, q, tau, gamma, eps, beta, mu)
     qdd = _robot_function("pd_servo")(q, qd, theta2, kp, kd)
     z2 = ca.vertcat(x, v, q, qd)
     J_servo = ca.Function("J_servo", [x, v, q, qd] + pars + [kp, kd],
-                          [ca.jacobian(ca.vertcat(xd2, vd2, qd, qdd), z2)])
+                          [ca.densify(ca.jacobian(ca.vertcat(xd2, vd2, qd, qdd), z2))])
     return J_blocked, J_servo
+
+
+@functools.lru_cache(maxsize=64)
+def _jac_evaluators(n: int):
+    """The two Jacobians as callables returning ndarrays: the graphs' generated C code (a fit checks every piece,
+    thousands per recording set), or CasADi's evaluation of the same graphs without a C compiler."""
+    funcs = _jac_functions(n)
+    compiled = compiled_functions(f"tfs_tier2_jac_n{n}", funcs, what="the tier-2 Jacobians")
+    if compiled is not None:
+        return tuple(lambda *a, c=c: c(*a)[0] for c in compiled)
+    return tuple(lambda *a, f=f: np.array(f(*a)) for f in funcs)
 
 
 def _equilibria(w, G, beta, mu, theta_R):
@@ -79,11 +91,11 @@ def mixture_jacobians(w, tau, G, params: TFSParams = PAPER, *, kp=KP_DEFAULT, kd
     w = np.asarray(w, dtype=float)
     tau = np.asarray(tau, dtype=float)
     n = w.size
-    Jb, Js = _jac_functions(n)
+    Jb, Js = _jac_evaluators(n)
     c, theta_s = _equilibria(w, G, params.beta, params.mu, theta_R_blocked)
     pars = [w, G, tau, params.gamma, params.eps, params.beta, params.mu]
-    jb = np.array(Jb(np.full(n, c), np.zeros(n), theta_R_blocked, *pars))
-    js = np.array(Js(np.full(n, G), np.zeros(n), theta_s, 0.0, *pars, kp, kd))
+    jb = Jb(np.full(n, c), np.zeros(n), theta_R_blocked, *pars)
+    js = Js(np.full(n, G), np.zeros(n), theta_s, 0.0, *pars, kp, kd)
     return jb, js
 
 

@@ -7,10 +7,10 @@ import pytest
 
 from tfs import __version__
 from tfs.datasets import bundled, iter_arm_recordings, load_recording
-from tfs.model import (DEFAULT_FIT, MODEL_FORMAT, MODEL_VERSION, ModelError, Piece, fit_model,
-                       load_model, model_to_dict, piece_params, save_model)
+from tfs.model import (DEFAULT_FIT, MODEL_FORMAT, MODEL_VERSION, ModelError, Piece, _fit_dof_once, find_jumps,
+                       fit_model, load_model, model_to_dict, piece_params, save_model, stretch_velocity)
 from tfs.params import PAPER
-from tfs.recording import Recording
+from tfs.recording import Recording, RecordingWarning
 from tfs.replay import relative_rmse, replay, shape_correlation
 
 # The fit of a bundled recording replayed at its own rate: the acceptance numbers of the issue are median
@@ -236,3 +236,87 @@ def test_real_recordings_fit_without_failure(shared_data, subset_errors):
     assert errs.size > 100
     assert np.median(errs) <= 0.002
     assert np.all(np.isfinite(errs))
+
+
+# --- discontinuities, refinement, conditioning -------------------------------------------------------------------
+
+def _with_step(rec, dof: int, row: int, step_rad: float) -> Recording:
+    """The recording with a step added to one DOF from ``row`` on (a tracking artefact of UI-PRMD m08_s01)."""
+    Q = np.array(rec.angles_rad)
+    Q[row:, dof] += step_rad
+    return Recording.from_array(Q, joint_names=rec.joint_names, rate_hz=rec.rate_hz, source="stepped")
+
+
+def test_a_one_sample_jump_is_crossed_within_that_sample(drinking):
+    rec, _ = drinking
+    row = 250
+    stepped = _with_step(rec, 2, row, np.radians(25.0))
+    with pytest.warns(RecordingWarning, match=r"right_shoulder_rotation jump.*25\.0 deg.*rows 249"):
+        model = fit_model(stepped)
+    plan = replay(model).theta
+    err = np.abs(plan[:, 2] - stepped.angles_rad[:, 2])
+    # the jump lies between two samples: neither the sample before nor the one after may be smeared
+    assert err[row - 1] < np.radians(0.5) and err[row] < np.radians(0.5), np.degrees(err[row - 3:row + 3])
+    assert np.all(relative_rmse(stepped.angles_rad, plan) < REL_RMSE_BUNDLED)
+
+
+def test_without_the_jump_piece_the_step_is_smeared(drinking):
+    """The same step with the detection switched off (threshold above the step's speed) is fitted worse: the
+    jump piece is what makes the previous test pass."""
+    from dataclasses import replace
+
+    rec, _ = drinking
+    stepped = _with_step(rec, 2, 250, np.radians(25.0))
+    model = fit_model(stepped, settings=replace(DEFAULT_FIT, jump_speed_rad_s=1e3))
+    err = np.abs(replay(model).theta[:, 2] - stepped.angles_rad[:, 2])
+    assert max(err[249], err[250]) > np.radians(2.0)
+
+
+def test_velocity_is_not_smeared_across_a_jump(drinking):
+    rec, _ = drinking
+    stepped = _with_step(rec, 2, 250, np.radians(25.0))
+    jumps = find_jumps(stepped.angles_rad, stepped.rate_hz, DEFAULT_FIT.jump_speed_rad_s)
+    np.testing.assert_array_equal(jumps, [249])
+    w = DEFAULT_FIT.segmentation.velocity_window_s
+    smooth = stretch_velocity(rec.angles_rad, rec.rate_hz, w, [])
+    split = stretch_velocity(stepped.angles_rad, stepped.rate_hz, w, jumps)
+    # away from the stretch ends the velocities agree; nowhere near the jump is there a step-sized velocity
+    far = np.r_[0:240, 260:rec.n_samples]
+    np.testing.assert_allclose(split[far], smooth[far], atol=1e-9)
+    assert np.abs(split[:, 2]).max() < 3 * np.abs(smooth[:, 2]).max()
+
+
+def test_refinement_never_fits_a_range_worse_than_one_piece(drinking):
+    """A split is kept only when the two halves fit the range better than the single piece."""
+    from dataclasses import replace
+
+    rec, _ = drinking
+    q = rec.angles_rad[:300, 3]
+    from tfs.learning import savgol_velocity
+
+    qd = savgol_velocity(q, rec.rate_hz)
+    cuts = np.array([0, q.size - 1])
+    one, plan1 = _fit_dof_once(q, qd, cuts, rec.rate_hz, PAPER, replace(DEFAULT_FIT, refine_tolerance_rel=1e9,
+                                                                        refine_tolerance_abs_rad=1e9), qd[0], 0.03)
+    many, plan = _fit_dof_once(q, qd, cuts, rec.rate_hz, PAPER, DEFAULT_FIT, qd[0], 0.03)
+    assert len(one) == 1 and len(many) > 1
+    assert np.sum((plan - q) ** 2) <= np.sum((plan1 - q) ** 2)
+
+
+@pytest.mark.parametrize("rel, dof", [
+    ("ui-prmd/Segmented Movements/Vicon/Angles/m08_s05_e05_angles.txt.gz", "right_elbow_flexion"),
+    ("ue-adl/ADL004/ADL004CL5angles.csv", "left_shoulder_rotation"),
+])
+def test_ill_conditioned_chains_are_refitted_without_losing_accuracy(shared_data, rel, dof):
+    """DOFs of small range whose short-piece chains amplified a 1e-6 start change by 1e5: the refit with the
+    exit-sensitivity rows keeps the short pieces (before: 4.0 % and 3.8 % of the range, with long pieces)."""
+    from tfs.datasets import load_ue_adl, load_ui_prmd
+
+    rec = (load_ue_adl if rel.endswith(".csv") else load_ui_prmd)(shared_data / rel)
+    model = fit_model(rec)
+    d = rec.joint_names.index(dof)
+    plan = replay(model).theta
+    assert relative_rmse(rec.angles_rad, plan)[d] < 0.01
+    delta = 1e-6 * max(float(np.ptp(rec.angles_rad[:, d])), 1e-3)
+    moved = replay(model.with_start(model.start + delta * (np.arange(rec.n_dofs) == d))).theta
+    assert np.max(np.abs(moved[:, d] - plan[:, d])) <= DEFAULT_FIT.perturbation_gain_max * delta

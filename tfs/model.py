@@ -24,7 +24,14 @@ Fitting (:func:`fit_model`), per DOF, piece after piece, with the *replay's* ini
   into position drift. The fit minimises ``||X w - (theta - theta_0)||^2 + a^2 ||V w - theta'||^2`` with
   a = ``velocity_weight_s`` under sum w = 1 (:func:`tfs.learning.fit_constrained`).
 - **adaptive refinement**: a piece whose RMSE exceeds ``refine_tolerance_rel`` x the DOF's range of motion is
-  split at its slowest interior sample and both halves refitted (pieces no shorter than ``min_split_s``).
+  split at its slowest interior sample and both halves refitted (pieces no shorter than ``min_split_s``); the
+  split is kept only if the two halves fit the range better than the one piece (the second half starts from the
+  first's exit state, and a poor one can make a split worse: without this check, fits of 30-50 short pieces
+  with 17 % error were measured).
+- **jumps** (``jump_speed_rad_s``): a step between two samples that no human joint makes (UI-PRMD m08_s01 has
+  25 deg steps of the humeral rotation in one frame) gets a piece of its own over that one interval, with the
+  bank time-scaled to it, so the plan crosses it between the two samples as the recording does; the velocity is
+  estimated on each side separately (:func:`stretch_velocity`), and fitting warns with the rows.
 
 Measured (every 4th benchmark recording, 716 DOF-trials, relative RMSE of the fit / ROM; median, p95, worst):
 
@@ -41,13 +48,19 @@ time-scaling short pieces too (to 0.3 s): worse tail            0.037 %   0.15 %
 =============================================================  ========  =======  =======
 
 Conditioning: with 0.03 s pieces a chain can amplify a 1e-6 rad change of its start to 1e4 rad (ADL005DL3, left
-shoulder abduction: 1615 % replay error although the fit itself was 0.05 %); :func:`_fit_dof` replays the fitted
-chain from a perturbed start and refits with longer pieces while the gain exceeds ``perturbation_gain_max``.
+shoulder abduction: 1615 % replay error although the fit itself was 0.05 %). The amplification runs through the
+exit velocities: each piece's 2x2 map of (theta, theta') from its start to its end had entries d theta'_end /
+d theta'_start of -9 to -12 (signed weights), and their product over 17 pieces reached 1e5-1e7 (UI-PRMD
+m08_s05_e05, elbow). :func:`_fit_dof` replays the fitted chain from a perturbed start and, while the gain exceeds
+``perturbation_gain_max``, refits: first with rows that pull every piece's exit-velocity sensitivities towards 0
+(``sensitivity_weight``, then 3x), then with twice the shortest split, and so on. Lengthening alone (the former
+rule) cost accuracy on small DOFs: m08_s05_e05 elbow 4.0 %, ADL004CL5 left rotation 3.8 %; with the
+sensitivity rows 0.14 % and 0.12 %. Weights 0.01-0.05 give the same tail on the hard cases; 1 is too strong.
 
-Full benchmark set (719 recordings, 2856 moving DOFs; bench/fit_models.py): median 0.039 %, p95 0.22 %, worst
-4.8 % (movement_primitives DMP, 20 weights/DOF: 1.26 %, 4.1 %, 15.1 %). The worst cases are UI-PRMD
-m08_s01 incorrect files with one-frame jumps of 25 deg (Euler-angle flips left in the data), where the
-conditioning refit lengthens the pieces.
+Full benchmark set (719 recordings, 2856 moving DOFs; bench/fit_models.py), with the stability safeguards
+(``max_weight_l1``, ``stable_weights``): median 0.050 %, p95 0.21 %, worst 1.0 % (movement_primitives DMP,
+20 weights/DOF: 1.26 %, 4.1 %, 15.1 %). Before the jump pieces, the split check and the sensitivity refits:
+0.047 %, 0.25 %, 6.5 % (the worst ones the m08_s01 jumps).
 
 Model files (:func:`save_model`, :func:`load_model`): JSON, ``{"format": "tfs-movement-model", "version": 1}``,
 the parameters, the fit settings, the segments and the provenance (source path, its sha256, software version).
@@ -59,6 +72,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -67,6 +81,7 @@ import numpy as np
 from . import __version__
 from .learning import DEFAULT_RELATIVE_RIDGE, DEFAULT_SUBSTEP_RATE_HZ, fit_constrained, primitive_regressors, savgol_velocity
 from .params import PAPER, ParameterError, TFSParams
+from .recording import RecordingWarning, format_ranges
 from .segmentation import DEFAULT_SEGMENTATION, SegmentationSettings, segment
 
 __all__ = [
@@ -82,6 +97,8 @@ __all__ = [
     "model_to_dict",
     "model_from_dict",
     "piece_params",
+    "find_jumps",
+    "stretch_velocity",
     "MODEL_FORMAT",
     "MODEL_VERSION",
     "SUM_W_TOL",
@@ -158,6 +175,14 @@ class FitSettings:
         ridge -> infinity the weights tend to the uniform mixture, which is stable, so this ends.
     end_weight : float — weight of the exit-state rows (end position, end velocity), relative to all other rows.
     end_velocity_weight_s : float — the end-velocity row's scale [s].
+    sensitivity_weight : float — when a DOF's chain fails the conditioning check, it is refitted with rows that
+        pull each piece's exit-velocity sensitivities (to its start velocity and start angle) towards 0, with this
+        weight and then 3x it, before the pieces are lengthened (module docstring); 0: lengthen only.
+    jump_speed_rad_s : float — a sample interval over which some DOF moves faster than this [rad/s] is a jump
+        (a tracking artefact): it gets a piece of its own, with the bank time-scaled to that one interval, and
+        velocities are estimated on each side separately. 15 rad/s (860 deg/s) lies between the fastest real
+        joint speed of the benchmark set (349 deg/s) and its jumps (25 deg in one 10 ms frame, 2420-2550 deg/s,
+        UI-PRMD m08_s01); :data:`tfs.recording.SPIKE_SPEED_RAD_S` is the (higher) speed at which loading warns.
     """
 
     segmentation: SegmentationSettings = field(default=DEFAULT_SEGMENTATION)
@@ -176,15 +201,17 @@ class FitSettings:
     stable_weights: bool = True
     end_weight: float = 0.0
     end_velocity_weight_s: float = 0.1
+    sensitivity_weight: float = 0.03
+    jump_speed_rad_s: float = 15.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.segmentation, SegmentationSettings):
             raise ModelError(f"FitSettings.segmentation must be a SegmentationSettings, got "
                              f"{type(self.segmentation).__name__}")
         for name in ("eps_rel", "eps_floor_rad2", "max_bank_s", "min_split_s", "substep_rate_hz",
-                     "perturbation_gain_max", "max_weight_l1"):
+                     "perturbation_gain_max", "max_weight_l1", "jump_speed_rad_s"):
             _real(f"FitSettings.{name}", getattr(self, name), positive=True)
-        for name in ("velocity_weight_s", "ridge_rel", "end_weight", "end_velocity_weight_s", "refine_tolerance_rel", "refine_tolerance_abs_rad"):
+        for name in ("velocity_weight_s", "ridge_rel", "end_weight", "sensitivity_weight", "end_velocity_weight_s", "refine_tolerance_rel", "refine_tolerance_abs_rad"):
             _real(f"FitSettings.{name}", getattr(self, name), nonneg=True)
         if not isinstance(self.stable_weights, bool):
             raise ModelError(f"FitSettings.stable_weights must be a bool, got {self.stable_weights!r}")
@@ -216,7 +243,7 @@ MAX_RIDGE_REL = 1e6
 
 
 def piece_params(base: TFSParams, G: float, duration_s: float, settings: FitSettings = DEFAULT_FIT, *,
-                 excursion: float = 0.0) -> TFSParams:
+                 excursion: float = 0.0, jump: bool = False) -> TFSParams:
     """Parameters of one piece: the base bank, time-scaled if longer than ``max_bank_s``, eps scaled with S^2.
 
     Parameters
@@ -231,7 +258,7 @@ def piece_params(base: TFSParams, G: float, duration_s: float, settings: FitSett
     on ADL005DL3); with S the gain stays O(1) over the piece's actual motion.
     """
     p = base
-    if duration_s > settings.max_bank_s:
+    if duration_s > settings.max_bank_s or jump:
         p = p.time_scaled(settings.max_bank_s / duration_s)
     S = max(abs(float(G)), float(excursion))
     return replace(p, eps=max(settings.eps_rel * S * S, settings.eps_floor_rad2))
@@ -549,17 +576,37 @@ def _replace_dof(s: Segment, d: int, dof: tuple, *, goal: float | None = None, s
 # fitting
 
 
-def _fit_piece(q, qd, theta0: float, v0: float, rate_hz: float, base: TFSParams, settings: FitSettings):
+def _fit_piece(q, qd, theta0: float, v0: float, rate_hz: float, base: TFSParams, settings: FitSettings, *,
+               jump: bool = False, sensitivity: float = 0.0):
     """Fit one piece over samples q (L+1,) from the plan state (theta0, v0). Returns (goal, w, params, plan, v_end)."""
     L = q.size - 1
     G = float(q[-1] - theta0)
-    params = piece_params(base, G, L / rate_hz, settings, excursion=float(np.max(np.abs(q - theta0))))
-    X, V = primitive_regressors(params, [G], n_samples=L + 1, rate_hz=rate_hz, v0=[v0],
-                                substep_rate_hz=settings.substep_rate_hz)
-    X, V = X[:, 0, :], V[:, 0, :]
+    params = piece_params(base, G, L / rate_hz, settings, excursion=float(np.max(np.abs(q - theta0))), jump=jump)
+    cs = sensitivity
+    if cs > 0:  # exit-state sensitivities d v_i(T) / d v0 and d v_i(T) / dG, by finite differences
+        dv = 1e-6 * max(1.0, abs(v0))
+        dG = 1e-6 * max(1e-3, abs(G))
+        X3, V3 = primitive_regressors(params, [G, G, G + dG], n_samples=L + 1, rate_hz=rate_hz,
+                                      v0=[v0, v0 + dv, v0], substep_rate_hz=settings.substep_rate_hz)
+        X, V = X3[:, 0, :], V3[:, 0, :]
+        S_v = (V3[-1, 1] - V3[-1, 0]) / dv
+        S_G = (V3[-1, 2] - V3[-1, 0]) / dG
+    else:
+        X, V = primitive_regressors(params, [G], n_samples=L + 1, rate_hz=rate_hz, v0=[v0],
+                                    substep_rate_hz=settings.substep_rate_hz)
+        X, V = X[:, 0, :], V[:, 0, :]
     a = settings.velocity_weight_s
     A = np.vstack([X, a * V]) if a > 0 else X
     b = np.concatenate([q - theta0, a * qd]) if a > 0 else q - theta0
+    if cs > 0:
+        # The piece's exit velocity moves by (S_v . w) dv0 - (S_G . w) dtheta0 when its start state moves: rows
+        # that pull both towards 0 (made dimensionless with the piece's duration T), weighted like a velocity
+        # error of the piece's RMS speed on every sample.
+        T = L / rate_hz
+        vs = max(float(np.sqrt(np.mean(qd * qd))), 1e-3)
+        c = cs * math.sqrt(L + 1) * a * vs
+        A = np.vstack([A, c * S_v, c * T * S_G])
+        b = np.concatenate([b, [0.0, 0.0]])
     c = settings.end_weight * math.sqrt(L + 1)
     if c > 0:  # the exit state: the next piece starts from it
         A = np.vstack([A, c * X[-1], c * settings.end_velocity_weight_s * V[-1]])
@@ -600,50 +647,92 @@ def _chain(pieces, theta0: float, v0: float, rate_hz: float, substep_rate_hz: fl
     return out
 
 
-def _fit_dof(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings, v_start: float):
+def _fit_dof(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings, v_start: float,
+             jumps: frozenset = frozenset()):
     """Sequential fit of one DOF, checked for conditioning. Returns (pieces (k0, k1, goal, w, params), plan (T,)).
 
     Conditioning: a chain of short pieces with large weights can amplify a tiny change of its start state
     (measured: 1e-6 rad at the start of ADL005DL3's left shoulder abduction became 17000 rad with 0.03 s pieces).
     The chain is replayed from a start shifted by ``delta``; while the plan moves by more than
-    ``perturbation_gain_max * delta`` the DOF is refitted with twice the shortest split.
+    ``perturbation_gain_max * delta`` the DOF is refitted, with the exit-sensitivity rows (weight
+    ``sensitivity_weight``, then 3x) and then with twice the shortest split, up to 16x (module docstring).
     """
     rom = float(q.max() - q.min())
     delta = 1e-6 * max(rom, 1e-3)
     min_split_s = settings.min_split_s
-    for _ in range(5):
-        pieces, plan = _fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s)
+    cw = settings.sensitivity_weight
+    tries = [(min_split_s * 2 ** k, c) for k in range(5) for c in ((0.0, cw, 3 * cw) if cw > 0 else (0.0,))]
+    for min_split_s, c in tries:
+        pieces, plan = _fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, jumps, c)
         if len(pieces) <= 1:
             break
         moved = _chain(pieces, float(q[0]) + delta, v_start, rate_hz, settings.substep_rate_hz)
         if np.all(np.isfinite(moved)) and np.max(np.abs(moved - plan)) <= settings.perturbation_gain_max * delta:
             break
-        min_split_s *= 2
     return pieces, plan
 
 
-def _fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s):
+def _fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, jumps=frozenset(),
+                  sensitivity: float = 0.0):
     plan = np.empty_like(q)
     rom = float(q.max() - q.min())
     tol = max(settings.refine_tolerance_rel * rom, settings.refine_tolerance_abs_rad)
     min_split = max(2, int(round(min_split_s * rate_hz)))
-    out = []
 
     def fit_range(k0, k1, th, thd):
-        goal, w, params, seg, v_end = _fit_piece(q[k0:k1 + 1], qd[k0:k1 + 1], th, thd, rate_hz, base, settings)
-        err = float(np.sqrt(np.mean((seg - q[k0:k1 + 1]) ** 2)))
-        if err > tol and k1 - k0 >= 2 * min_split:
+        """Pieces over samples k0..k1 from the plan state (th, thd): (pieces, plan, sse, theta_end, v_end)."""
+        jump = k1 == k0 + 1 and k0 in jumps
+        goal, w, params, seg, v_end = _fit_piece(q[k0:k1 + 1], qd[k0:k1 + 1], th, thd, rate_hz, base, settings,
+                                                 jump=jump, sensitivity=sensitivity)
+        sse = float(np.sum((seg - q[k0:k1 + 1]) ** 2))
+        single = ([(k0, k1, goal, w, params)], seg, sse, float(seg[-1]), v_end)
+        if math.sqrt(sse / (k1 - k0 + 1)) > tol and k1 - k0 >= 2 * min_split:
             km = k0 + min_split + int(np.argmin(np.abs(qd[k0 + min_split:k1 - min_split + 1])))
-            th_m, thd_m = fit_range(k0, km, th, thd)
-            return fit_range(km, k1, th_m, thd_m)
-        plan[k0:k1 + 1] = seg
-        out.append((k0, k1, goal, w, params))
-        return float(seg[-1]), v_end
+            left = fit_range(k0, km, th, thd)
+            right = fit_range(km, k1, left[3], left[4])
+            # sample km ends the left part and starts the right one: counted once
+            split_sse = left[2] + right[2] - float((right[1][0] - q[km]) ** 2)
+            if split_sse < sse:  # a split that fits worse (its second half starting from a poor state) is undone
+                return left[0] + right[0], np.concatenate([left[1], right[1][1:]]), split_sse, right[3], right[4]
+        return single
 
     th, thd = float(q[0]), float(v_start)
+    out = []
     for k0, k1 in zip(cuts[:-1], cuts[1:]):
-        th, thd = fit_range(int(k0), int(k1), th, thd)
+        pieces, seg, _, th, thd = fit_range(int(k0), int(k1), th, thd)
+        plan[int(k0):int(k1) + 1] = seg
+        out.extend(pieces)
     return out, plan
+
+
+def find_jumps(Q, rate_hz: float, jump_speed_rad_s: float) -> np.ndarray:
+    """Sample intervals k (from sample k to k + 1) over which some DOF moves faster than ``jump_speed_rad_s``.
+
+    Q : ndarray, shape (T, D) [rad]; rate_hz [Hz]. Returns the sorted ks (int array).
+    """
+    speed = np.abs(np.diff(np.asarray(Q, dtype=float), axis=0)) * float(rate_hz)
+    return np.flatnonzero(np.any(speed > jump_speed_rad_s, axis=1))
+
+
+def stretch_velocity(Q, rate_hz: float, window_s: float, jumps) -> np.ndarray:
+    """Savitzky-Golay velocity [rad/s] of Q (T, D), taken separately on each stretch between jump intervals.
+
+    A differentiator window that straddles a jump would smear it into large velocities on both sides; a stretch
+    too short for the window gets finite differences (and a single sample zero velocity).
+    """
+    Q = np.asarray(Q, dtype=float)
+    T = Q.shape[0]
+    starts = [0] + [int(k) + 1 for k in jumps]
+    ends = [int(k) + 1 for k in jumps] + [T]
+    out = np.zeros_like(Q)
+    for a, b in zip(starts, ends):
+        if b - a < 2:
+            continue
+        try:
+            out[a:b] = savgol_velocity(Q[a:b], rate_hz, window_s=window_s)
+        except ValueError:  # shorter than the window
+            out[a:b] = np.gradient(Q[a:b], 1.0 / rate_hz, axis=0)
+    return out
 
 
 def fit_model(recording, *, settings: FitSettings = DEFAULT_FIT, params: TFSParams = PAPER,
@@ -668,10 +757,24 @@ def fit_model(recording, *, settings: FitSettings = DEFAULT_FIT, params: TFSPara
     rate = float(np.round(rate, max(0, 9 - int(math.floor(math.log10(rate))))))
     T, D = Q.shape
     seg_settings = settings.segmentation
-    Qd = savgol_velocity(Q, rate, window_s=seg_settings.velocity_window_s)
+    where = recording.source if source is None else source
+    jumps = find_jumps(Q, rate, settings.jump_speed_rad_s)
+    if jumps.size:
+        worst = np.abs(np.diff(Q, axis=0))[jumps]
+        names = sorted({recording.joint_names[d] for d in np.flatnonzero(np.any(worst * rate > settings.jump_speed_rad_s, axis=0))})
+        warnings.warn(f"{where}: {', '.join(names)} jump(s) by up to {math.degrees(float(worst.max())):.1f} deg in one "
+                      f"sample (faster than {settings.jump_speed_rad_s:g} rad/s) between rows "
+                      f"{format_ranges(jumps.tolist())} and the next (a tracking artefact, most likely); each jump is "
+                      "fitted as a piece of its own with the bank time-scaled to one sample",
+                      RecordingWarning, stacklevel=2)
+        Qd = stretch_velocity(Q, rate, seg_settings.velocity_window_s, jumps)
+    else:
+        Qd = savgol_velocity(Q, rate, window_s=seg_settings.velocity_window_s)
     seg = segment(Q, rate, seg_settings, theta_dot=Qd)
     v_start = Qd[0] if settings.use_start_velocity else np.zeros(D)
-    per_dof = [_fit_dof(Q[:, d], Qd[:, d], seg.dof_boundaries[d], rate, params, settings, float(v_start[d]))[0]
+    jump_cuts = np.concatenate([jumps, jumps + 1]).astype(int)
+    per_dof = [_fit_dof(Q[:, d], Qd[:, d], np.union1d(seg.dof_boundaries[d], jump_cuts), rate, params, settings,
+                        float(v_start[d]), frozenset(int(k) for k in jumps))[0]
                for d in range(D)]
     segments = []
     for b0, b1 in zip(seg.boundaries[:-1], seg.boundaries[1:]):

@@ -25,19 +25,13 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import hashlib
-import os
-import shutil
-import subprocess
-import sys
-import tempfile
 import warnings
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from . import dynamics
+from .codegen import compile_library, compiler
 from .params import TFSParams, validate_rate_hz
 
 __all__ = ["ros2_step_function", "Stepper", "reference_rollout", "StepperWarning", "GAMMA_ROS2"]
@@ -167,57 +161,16 @@ int tfs_rollout_{tag}(int n_dofs, int n, int n_steps, int substeps, double* x, d
 """
 
 
-def _cache_dir() -> Path:
-    root = os.environ.get("TFS_CACHE_DIR")
-    if root:
-        return Path(root)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "tfs"
-
-
-def _compiler() -> str | None:
-    for cc in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if cc and shutil.which(cc):
-            return cc
-    return None
-
-
 @functools.lru_cache(maxsize=None)
 def _compiled(n_primitives: int):
     """ctypes handles ``{feedback: function}`` of the compiled step for N primitives, or None."""
-    cc = _compiler()
-    if cc is None:
-        return None
     funcs = {fb: ros2_step_function(n_primitives, feedback=fb) for fb in (True, False)}
-    with tempfile.TemporaryDirectory() as tmp:
-        gen = ca.CodeGenerator(f"tfs_step_n{n_primitives}.c", {"with_header": True, "casadi_real": "double",
-                                                               "casadi_int": "long long int"})
-        for f in funcs.values():
-            gen.add(f)
-        gen.generate(tmp + os.sep)
-        source = Path(tmp, f"tfs_step_n{n_primitives}.c").read_text()
-        header = Path(tmp, f"tfs_step_n{n_primitives}.h").read_text()
-        drivers = "".join(
-            _DRIVER_C.format(header=f"tfs_step_n{n_primitives}.h", fname=f.name(), tag="fb" if fb else "free")
-            for fb, f in funcs.items()
-        )
-        flags = ["-O3", "-fPIC", "-shared", "-std=c99", "-fno-fast-math"]
-        key = hashlib.sha256((source + header + drivers + cc + " ".join(flags) + sys.platform).encode()).hexdigest()[:16]
-        lib_path = _cache_dir() / f"tfs_step_n{n_primitives}_{key}.so"
-        if not lib_path.exists():
-            Path(tmp, "driver.c").write_text(drivers)
-            out = Path(tmp, "lib.so")
-            cmd = [cc, *flags, "-o", str(out), str(Path(tmp, f"tfs_step_n{n_primitives}.c")), str(Path(tmp, "driver.c"))]
-            proc = subprocess.run(cmd, capture_output=True, text=True)
-            if proc.returncode != 0:
-                warnings.warn(f"compiling the TFS step failed ({cc}): {proc.stderr.strip()[:500]}; "
-                              "falling back to CasADi evaluation (slower)", StepperWarning, stacklevel=3)
-                return None
-            lib_path.parent.mkdir(parents=True, exist_ok=True)
-            tmp_lib = lib_path.with_suffix(f".{os.getpid()}.tmp")
-            shutil.copyfile(out, tmp_lib)
-            os.replace(tmp_lib, lib_path)
-    lib = ctypes.CDLL(str(lib_path))
+    stem = f"tfs_step_n{n_primitives}"
+    drivers = "".join(_DRIVER_C.format(header=f"{stem}.h", fname=f.name(), tag="fb" if fb else "free")
+                      for fb, f in funcs.items())
+    lib = compile_library(stem, list(funcs.values()), drivers, what="the TFS step")
+    if lib is None:
+        return None
     handles = {}
     for fb in (True, False):
         fn = getattr(lib, f"tfs_step_dofs_{'fb' if fb else 'free'}")
@@ -286,7 +239,7 @@ class Stepper:
         self._handles = None if backend == "casadi" else _compiled(N)
         if self._handles is None and backend == "compiled":
             raise RuntimeError("backend='compiled' requested but no C compiler could build the step")
-        if self._handles is None and backend == "auto" and _compiler() is None:
+        if self._handles is None and backend == "auto" and compiler() is None:
             warnings.warn("no C compiler found: the TFS stepper evaluates its CasADi graph (about 20x slower)",
                           StepperWarning, stacklevel=2)
         self.backend = "compiled" if self._handles is not None else "casadi"
