@@ -11,8 +11,8 @@ executions are scored. Keys:
 - ``auc_trajectory_baseline[mXX]``: joint-angle RMSE to the nearest correct execution of the other subjects after
   time normalisation (:func:`tfs.trainer.trajectory_rmse`);
 - ``rejected[mXX]``: executions refused with a message (too short for the reference's segments), not scored;
-- ``recognition_accuracy_ui_prmd``: nearest of the four exercise references (other subjects' correct executions),
-  over all held-out executions (correct and incorrect);
+- ``recognition_accuracy_ui_prmd``: nearest of the four exercise references (other subjects' correct executions) by
+  :func:`tfs.trainer.recognition_distance`, over all held-out executions (correct and incorrect);
 - ``recognition_accuracy_ue_adl``: UE-ADL task (F, A, D, C), references per task and side from the other
   participants, leave-one-participant-out.
 """
@@ -69,12 +69,11 @@ def ui_prmd(root: Path) -> dict:
             ref = T.make_reference(tc, incorrect=ti, name=m)
             for r in test:
                 try:
-                    f = T.features(r, ref.n_segments, joint_names=ref.joint_names)
+                    f = ref.align(T.features(r, ref.n_segments, joint_names=ref.joint_names))
                 except T.TrainerError as exc:
                     rejected.append(f"{Path(r.source).name}: {str(exc).split(': ', 1)[-1][:80]}")
                     continue
-                z = T._zcat(ref.z(f))
-                learned.append(float(z @ ref.direction))
+                learned.append(T.learned_deviation(ref, f))
                 unsup.append(T.unsupervised_deviation(ref, f))
                 base.append(T.trajectory_rmse(r, tc))
                 cor.append(r.info.correct)

@@ -130,3 +130,64 @@ def test_leave_one_subject_out_subset(shared_data):
     c, i = np.array(scores_c), np.array(scores_i)
     auc = np.mean(i[:, None] > c[None, :])
     assert auc > 0.75, auc
+
+
+# --- cyclic alignment and recognition ------------------------------------------------------------------------
+
+def _cycle(rec, *, apex_first: bool = False) -> Recording:
+    """An exact out-and-back cycle from the recording's way out (its first segment) and the same path back;
+    with ``apex_first`` the same cycle started at its apex (the return first, then the way out)."""
+    f = T.features(rec, 2)
+    k = int(round(f.cuts_s[1] * rec.rate_hz))
+    out = rec.angles_rad[:k + 1]
+    Q = np.vstack([out[::-1], out[1:]]) if apex_first else np.vstack([out, out[::-1][1:]])
+    return Recording.from_array(Q, joint_names=rec.joint_names, rate_hz=rec.rate_hz,
+                                source="apex-first" if apex_first else "cycle")
+
+
+def test_shifted_features_start_at_the_cut(recs):
+    c, _ = recs
+    f = T.features(c, 2)
+    g = f.shifted(1)
+    np.testing.assert_allclose(g.start, f.start + f.G[0])
+    np.testing.assert_array_equal(g.G, f.G[::-1])
+    np.testing.assert_array_equal(g.U, f.U[::-1])
+    assert g.shift == 1 and f.shifted(2) is f and g.shifted(1).shift == 0
+
+
+def test_a_repetition_started_at_the_other_end_is_aligned(recs):
+    from dataclasses import replace
+
+    c, _ = recs
+    ref = T.make_reference([_cycle(c)], name="m07")
+    assert ref.cyclic  # out and back: the net displacement is small against the segments'
+    apex = _cycle(c, apex_first=True)
+    f = T.features(apex, ref.n_segments)
+    assert ref.align(f).shift == 1
+    aligned = T.compare(ref, apex)
+    assert aligned.score > 80, aligned.score
+    # without the alignment the same movement looks like another exercise
+    assert aligned.unsupervised_d < 0.5 * T.unsupervised_deviation(ref, f)
+    with pytest.raises(T.TrainerError, match="does not look like 'm07'"):
+        T.compare(replace(ref, cyclic=False), apex)
+
+
+def test_a_one_way_movement_is_not_cyclic(recs):
+    c, _ = recs
+    f = T.features(c, 2)
+    k = int(round(f.cuts_s[1] * c.rate_hz))
+    out = Recording.from_array(c.angles_rad[:k + 1], joint_names=c.joint_names, rate_hz=c.rate_hz, source="out")
+    assert not T.make_reference([out], n_segments=1).cyclic
+
+
+def test_recognition_ignores_the_range_of_motion(recs):
+    """An execution with half the range (an incorrect one, typically) is still recognised as its exercise."""
+    c, _ = recs
+    t = c.time_s
+    q = np.tile(c.angles_rad[0], (t.size, 1))
+    q[:, 3] += np.deg2rad(90) * np.sin(np.pi * (t - t[0]) / (t[-1] - t[0])) ** 2
+    elbow = Recording(time_s=t, joint_names=c.joint_names, angles_rad=q)
+    refs = [T.make_reference([c], name="m07"), T.make_reference([elbow], name="elbow")]
+    half = Recording(time_s=t, joint_names=c.joint_names,
+                     angles_rad=c.angles_rad[0] + 0.5 * (c.angles_rad - c.angles_rad[0]))
+    assert T.classify(half, refs)[0].name == "m07"

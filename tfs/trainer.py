@@ -39,9 +39,22 @@ the spread. Two deviations:
 - **unsupervised** ``D = mean over groups (shape, amplitude, start, timing) of the RMS z`` of the group: 0 at the
   reference; score ``100 * 2 ** (-(D / D_HALF) ** 2)`` with :data:`D_HALF` = 2 (2 spreads: score 50).
 - **learned** (when :func:`make_reference` is also given incorrect executions): an L2-regularised logistic
-  regression on the z-scored features learns a direction w; ``s = z . w`` (0 at the reference mean), score
+  regression (l2 = 3) on the z-scored features, plus |z| of every goal and the RMS z of the shape per segment and
+  DOF (a deviation of either sign: too much or too little abduction), learns a direction w;
+  ``s = design(z) . w`` (0 at the reference mean, :func:`learned_deviation`), score
   ``100 * 2 ** (-max(s, 0) / s_half)`` with s_half the midpoint between the median s of the correct and the
   incorrect training executions (score 50 at the learned boundary, 100 at or "better than" the reference).
+
+**Cyclic alignment** (:meth:`Reference.align`): when the demonstrations are closed cycles (net displacement below
+:data:`CYCLIC_RATIO` of the largest segment's), a recording is compared in the cyclic shift of its K segments
+(:meth:`Features.shifted`) with the smallest unsupervised deviation, and the reference's demonstrations are aligned
+to their own mean before averaging (3 rounds): the same out-and-back exercise started from the other end (UI-PRMD
+m09: s01 starts at the external end, s02-s05 at the internal end) is then one mode.
+
+Measured with the cyclic alignment and the design above (``bench/trainer.py``): learned 0.91 0.94 0.90 0.91,
+unsupervised D 0.80 0.82 0.79 0.68, recognition 0.964 (UI-PRMD), 0.903 (UE-ADL). Without the alignment m09's
+learned AUC is 0.61; with alignment but the signed z only 0.91 0.91 0.91 0.83 (m10's incorrect executions deviate
+both ways: over- and under-elevation, plane too frontal or too sagittal). Older measurements, before both:
 
 Measured on UI-PRMD Vicon m07-m10, leave-one-subject-out (ROC AUC correct vs incorrect, m07 m08 m09 m10).
 The first three rows are ``bench/trainer.py`` with this code; the others are exploratory variants on the same
@@ -64,8 +77,11 @@ rotates from +10 to -114 deg, the others from about -70 to +15 deg: the shoulder
 at 90 deg abduction), so a mean reference and one learned direction cannot describe them; the nearest-reference
 baseline copes better there. See ``bench/trainer.py`` for the numbers of the current code.
 
-Recognition (:func:`classify`): the reference with the smallest unsupervised deviation D among those whose joints
-the recording has and whose segments it can hold.
+Recognition (:func:`classify`): the reference with the smallest :func:`recognition_distance` (RMS z of shape, start
+posture and heading, the unit vector of each segment's goal displacement; amplitude and timing left out) among
+those whose joints the recording has and whose segments it can hold. With D (all four groups) UI-PRMD recognition
+was 0.916: incorrect m07 (abduction) with a smaller range looked like m10 (scaption) by amplitude; the heading
+(plane of movement) tells them apart whatever the range.
 """
 
 from __future__ import annotations
@@ -97,6 +113,8 @@ __all__ = [
     "compare",
     "classify",
     "trajectory_rmse",
+    "learned_deviation",
+    "recognition_distance",
     "save_reference",
     "load_reference",
     "load_references",
@@ -110,7 +128,7 @@ __all__ = [
 ]
 
 REFERENCE_FORMAT = "tfs-trainer-reference"
-REFERENCE_VERSION = 1
+REFERENCE_VERSION = 2
 
 SPREAD_FLOORS = {"shape": math.radians(1.0), "amplitude": math.radians(5.0), "start": math.radians(5.0),
                  "timing": math.log(1.15)}
@@ -125,6 +143,19 @@ OTHER_EXERCISE_D = 6.0
 """Unsupervised deviation above which the recording is reported as probably another exercise, not scored."""
 
 GROUPS = ("shape", "amplitude", "start", "timing")
+
+HEADING_FLOOR = 0.1
+"""Smallest spread of the heading (unit vector of a segment's goal displacement over the DOFs): 0.1 is about
+6 deg of the direction of movement in joint space."""
+
+RECOGNITION_GROUPS = ("shape", "start", "heading")
+"""Feature groups of the recognition distance (:func:`recognition_distance`): the course, the start posture and
+the direction of movement, not its size or speed (an incorrect execution with a smaller range of motion is still
+the same exercise)."""
+
+CYCLIC_RATIO = 0.25
+"""A reference is a closed cycle (out and back) when its demonstrations' net displacement over all segments is
+below this fraction of their largest segment's displacement (median over the demonstrations)."""
 
 
 class TrainerError(ValueError):
@@ -152,7 +183,7 @@ class TrainerSettings:
     velocity_weight: float = 0.1
     min_segment_s: float = 0.3
     eps_rel: float = 0.005
-    l2: float = 1.0
+    l2: float = 3.0
 
     def __post_init__(self) -> None:
         if isinstance(self.n_grid, bool) or not isinstance(self.n_grid, int) or self.n_grid < 25:
@@ -277,7 +308,9 @@ class Features:
     start : ndarray, shape (D,) — start posture [rad].
     duration_s : ndarray, shape (K,) — segment durations [s].
     trajectory : ndarray, shape (K, n_grid, D) — the angles on normalised time per segment [rad].
-    cuts_s : ndarray, shape (K + 1,) — segment boundaries from the recording's first sample [s].
+    cuts_s : ndarray, shape (K + 1,) — segment boundaries from the recording's first sample [s] (of the recording
+        as cut, before any :meth:`shifted`).
+    shift : int — the segment of the recording (as cut) that is segment 1 here (:meth:`shifted`; 0 as recorded).
     """
 
     joint_names: tuple
@@ -287,6 +320,7 @@ class Features:
     duration_s: np.ndarray
     trajectory: np.ndarray
     cuts_s: np.ndarray
+    shift: int = 0
 
     @property
     def n_segments(self) -> int:
@@ -299,10 +333,25 @@ class Features:
         return np.where(np.abs(self.G[..., None]) < 1e-6, np.nan, w)
 
     def vector(self, settings: TrainerSettings = DEFAULT_TRAINER) -> dict:
-        """Feature groups as flat vectors: shape (U in the Gram metric), amplitude, start, timing."""
+        """Feature groups as flat vectors: shape (U in the Gram metric), amplitude, start, timing, and the heading
+        (unit vector of each segment's goal displacement, used for recognition)."""
         L = _basis(settings)[4]
+        nrm = np.linalg.norm(self.G, axis=1, keepdims=True)
         return {"shape": (self.U @ L.T).ravel(), "amplitude": self.G.ravel(), "start": self.start.copy(),
-                "timing": np.log(self.duration_s)}
+                "timing": np.log(self.duration_s), "heading": (self.G / np.maximum(nrm, 1e-6)).ravel()}
+
+    def shifted(self, j: int) -> "Features":
+        """The same execution started at its segment ``j`` (cyclic shift of the segments; 0: itself).
+
+        For a closed cycle (out and back) this is the exercise started from the other end: the start posture
+        becomes the posture at the j-th cut (``start + sum of the first j goals``)."""
+        K = self.n_segments
+        j = int(j) % K
+        if j == 0:
+            return self
+        idx = [(j + k) % K for k in range(K)]
+        return replace(self, U=self.U[idx], G=self.G[idx], start=self.start + self.G[:j].sum(axis=0),
+                       duration_s=self.duration_s[idx], trajectory=self.trajectory[idx], shift=(self.shift + j) % K)
 
 
 def features(recording, n_segments: int, *, joint_names: Sequence[str] | None = None,
@@ -372,8 +421,10 @@ class Reference:
     joint_names : tuple of str; n_segments : int — K.
     mean, spread : dict group -> ndarray — feature means and spreads (flat vectors, see :meth:`Features.vector`).
     trajectory : ndarray, shape (K, n_grid, D) — mean angles on normalised time [rad] (for plots and words).
-    direction : ndarray or None — learned w on the concatenated z-scored features; ``s_half`` its scale.
+    direction : ndarray or None — learned w on the learner's design (:func:`_design`); ``s_half`` its scale.
     n_demos : int; n_incorrect : int; settings : TrainerSettings; provenance : dict.
+    cyclic : bool — a closed cycle: a recording is compared in the cyclic shift of its segments that fits best
+        (:meth:`align`).
     """
 
     name: str
@@ -388,15 +439,40 @@ class Reference:
     n_incorrect: int = 0
     settings: TrainerSettings = field(default=DEFAULT_TRAINER)
     provenance: dict = field(default_factory=dict)
+    cyclic: bool = False
 
-    def z(self, f: Features) -> dict:
+    def z(self, f: Features, groups: Sequence[str] = GROUPS) -> dict:
         """z-scores of the features of ``f`` per group (dict group -> flat array)."""
         v = f.vector(self.settings)
-        return {g: (v[g] - self.mean[g]) / self.spread[g] for g in GROUPS}
+        return {g: (v[g] - self.mean[g]) / self.spread[g] for g in groups}
+
+    def align(self, f: Features) -> Features:
+        """``f`` in the cyclic shift of its segments with the smallest unsupervised deviation (a cyclic reference;
+        otherwise ``f`` itself): an out-and-back exercise started from the other end is the same exercise."""
+        if not self.cyclic or f.n_segments < 2:
+            return f
+        cands = [f.shifted(j) for j in range(f.n_segments)]
+        return cands[int(np.argmin([unsupervised_deviation(self, c) for c in cands]))]
 
 
 def _zcat(z: dict) -> np.ndarray:
     return np.concatenate([z[g] for g in GROUPS])
+
+
+def _design(ref: "Reference", z: dict) -> np.ndarray:
+    """The learner's input: the z-scores (signed), then the size of the deviation regardless of its sign: |z| of
+    every goal and the RMS z of the shape per segment and DOF (an exercise can be done wrong both ways, e.g. too
+    little or too much abduction, which one signed direction cannot score)."""
+    K, D = ref.n_segments, len(ref.joint_names)
+    shape = np.sqrt(np.mean(z["shape"].reshape(K, D, -1) ** 2, axis=2)).ravel()
+    return np.concatenate([_zcat(z), np.abs(z["amplitude"]), shape])
+
+
+def learned_deviation(ref: "Reference", f: Features) -> float:
+    """s = design(z) . w of features ``f`` (already aligned, :meth:`Reference.align`): 0 at the reference mean."""
+    if ref.direction is None:
+        raise TrainerError(f"reference {ref.name!r} has no learned direction (built without incorrect executions)")
+    return float(_design(ref, ref.z(f)) @ ref.direction)
 
 
 def _logistic(X: np.ndarray, y: np.ndarray, l2: float) -> tuple[np.ndarray, float]:
@@ -464,30 +540,51 @@ def make_reference(correct: Sequence, *, incorrect: Sequence = (), name: str | N
     if not F:
         raise TrainerError("none of the correct demonstrations can be cut into "
                            f"{n_segments} segment(s): {skipped[0]}")
-    V = [f.vector(settings) for f in F]
-    mean = {g: np.mean([v[g] for v in V], axis=0) for g in GROUPS}
-    spread = {g: np.maximum(np.std([v[g] for v in V], axis=0), SPREAD_FLOORS[g]) for g in GROUPS}
-    for g in GROUPS:
-        mean[g].setflags(write=False)
-        spread[g].setflags(write=False)
+    floors = dict(SPREAD_FLOORS, heading=HEADING_FLOOR)
+
+    def stats(FF):
+        V = [f.vector(settings) for f in FF]
+        mean = {g: np.mean([v[g] for v in V], axis=0) for g in floors}
+        spread = {g: np.maximum(np.std([v[g] for v in V], axis=0), floors[g]) for g in floors}
+        for g in floors:
+            mean[g].setflags(write=False)
+            spread[g].setflags(write=False)
+        return mean, spread
+
+    # closed cycle: the net displacement over all segments is small against the largest segment's
+    ratios = [np.linalg.norm(f.G.sum(axis=0)) / max(float(np.max(np.linalg.norm(f.G, axis=1))), 1e-9) for f in F]
+    cyclic = bool(n_segments >= 2 and float(np.median(ratios)) < CYCLIC_RATIO)
     if name is None:
         info = getattr(correct[0], "info", None)
         name = getattr(info, "movement", None) or getattr(info, "task_name", None) or "exercise"
+    mean, spread = stats(F)
     ref = Reference(name=str(name), joint_names=names, n_segments=int(n_segments), mean=mean, spread=spread,
                     trajectory=np.mean([f.trajectory for f in F], axis=0), n_demos=len(F), settings=settings,
+                    cyclic=cyclic,
                     provenance={"sources": [str(getattr(r, "source", "")) for r in correct],
                                 "skipped": skipped, "software": f"tfs {__version__}"})
+    if cyclic:
+        # demonstrations started from either end of the cycle: align them to the reference, re-average (3 rounds)
+        F0 = F
+        for _ in range(3):
+            A = [ref.align(f) for f in F0]
+            if [a.shift for a in A] == [f.shift for f in F]:
+                break
+            F = A
+            mean, spread = stats(F)
+            ref = replace(ref, mean=mean, spread=spread, trajectory=np.mean([f.trajectory for f in F], axis=0))
     incorrect = list(incorrect)
     if incorrect:
         Fi = []
         for r in incorrect:
             try:
-                Fi.append(features(r, n_segments, joint_names=names, settings=settings))
+                Fi.append(ref.align(features(r, n_segments, joint_names=names, settings=settings)))
             except TrainerError:
                 continue  # an incorrect execution that cannot even be cut teaches no direction
         if len(Fi) >= 2 and len(F) >= 2:
-            Zc = np.array([_zcat(ref.z(f)) for f in F])
-            Zi = np.array([_zcat(ref.z(f)) for f in Fi])
+            F = [ref.align(f) for f in F0] if cyclic else F
+            Zc = np.array([_design(ref, ref.z(f)) for f in F])
+            Zi = np.array([_design(ref, ref.z(f)) for f in Fi])
             X = np.vstack([Zc, Zi])
             y = np.concatenate([np.zeros(len(Zc)), np.ones(len(Zi))])
             w, _ = _logistic(X, y, settings.l2)
@@ -584,7 +681,8 @@ def compare(reference: Reference, recording, *, references: Sequence[Reference] 
     TrainerError — other joints, too short for the reference's segments, no movement, or another exercise
         (unsupervised deviation above :data:`OTHER_EXERCISE_D`).
     """
-    f = features(recording, reference.n_segments, joint_names=reference.joint_names, settings=reference.settings)
+    f = reference.align(features(recording, reference.n_segments, joint_names=reference.joint_names,
+                                 settings=reference.settings))
     D = unsupervised_deviation(reference, f)
     where = getattr(recording, "source", "recording")
     if D > OTHER_EXERCISE_D:
@@ -592,7 +690,7 @@ def compare(reference: Reference, recording, *, references: Sequence[Reference] 
         if references:
             try:
                 best, dist = classify(recording, references)
-                guess = f"; it is closest to reference {best.name!r} (deviation {dist:.1f})"
+                guess = f"; it is closest to reference {best.name!r} (recognition distance {dist:.1f})"
             except TrainerError:
                 guess = "; none of the other references fits it either"
         raise TrainerError(f"{where}: this does not look like {reference.name!r}: its deviation is {D:.1f} "
@@ -600,7 +698,7 @@ def compare(reference: Reference, recording, *, references: Sequence[Reference] 
                            "Compare it with the reference of the exercise it is")
     z = reference.z(f)
     if reference.direction is not None:
-        s = float(_zcat(z) @ reference.direction)
+        s = learned_deviation(reference, f)
         score = 100.0 * 2.0 ** (-max(s, 0.0) / reference.s_half)
         method, dev = "learned", s
     else:
@@ -666,14 +764,20 @@ def compare(reference: Reference, recording, *, references: Sequence[Reference] 
                       deviations=tuple(devs), features=f)
 
 
+def recognition_distance(ref: Reference, f: Features) -> float:
+    """Mean over :data:`RECOGNITION_GROUPS` of the RMS z-score of ``f`` (aligned, :meth:`Reference.align`)."""
+    z = ref.z(f, RECOGNITION_GROUPS)
+    return float(np.mean([np.sqrt(np.mean(z[g] ** 2)) for g in RECOGNITION_GROUPS]))
+
+
 def classify(recording, references: Sequence[Reference]) -> tuple[Reference, float]:
-    """The reference closest to ``recording`` by the unsupervised deviation D.
+    """The reference closest to ``recording`` by :func:`recognition_distance` (each reference's cyclic alignment).
 
     References whose joints the recording lacks, or whose segments it cannot hold, are skipped.
 
     Returns
     -------
-    (Reference, float) — the nearest reference and its D.
+    (Reference, float) — the nearest reference and its recognition distance.
     """
     best, best_d, reasons = None, math.inf, []
     for ref in references:
@@ -682,7 +786,7 @@ def classify(recording, references: Sequence[Reference]) -> tuple[Reference, flo
         except TrainerError as exc:
             reasons.append(f"{ref.name}: {exc}")
             continue
-        d = unsupervised_deviation(ref, f)
+        d = recognition_distance(ref, ref.align(f))
         if d < best_d:
             best, best_d = ref, d
     if best is None:
@@ -719,7 +823,9 @@ def reference_to_dict(ref: Reference) -> dict:
     """The JSON object of a reference."""
     return {"format": REFERENCE_FORMAT, "version": REFERENCE_VERSION, "name": ref.name,
             "joint_names": list(ref.joint_names), "n_segments": ref.n_segments,
-            "mean": {g: ref.mean[g].tolist() for g in GROUPS}, "spread": {g: ref.spread[g].tolist() for g in GROUPS},
+            "mean": {g: v.tolist() for g, v in ref.mean.items()},
+            "spread": {g: v.tolist() for g, v in ref.spread.items()},
+            "cyclic": ref.cyclic,
             "trajectory": ref.trajectory.tolist(),
             "direction": None if ref.direction is None else ref.direction.tolist(), "s_half": ref.s_half,
             "n_demos": ref.n_demos, "n_incorrect": ref.n_incorrect, "settings": ref.settings.to_dict(),
@@ -732,7 +838,9 @@ def reference_from_dict(data: dict, *, where: str = "reference") -> Reference:
         raise TrainerError(f"{where}: not a trainer reference (format {data.get('format') if isinstance(data, dict) else None!r}, "
                            f"expected {REFERENCE_FORMAT!r})")
     if data.get("version") != REFERENCE_VERSION:
-        raise TrainerError(f"{where}: unknown reference version {data.get('version')!r}; this tfs reads "
+        old = " (an older tfs wrote it; rebuild it with tfs compare --make-reference)" \
+            if isinstance(data.get("version"), int) and data["version"] < REFERENCE_VERSION else ""
+        raise TrainerError(f"{where}: unknown reference version {data.get('version')!r}{old}; this tfs reads "
                            f"{REFERENCE_VERSION}")
     try:
         settings = TrainerSettings.from_dict(data["settings"])
@@ -741,8 +849,10 @@ def reference_from_dict(data: dict, *, where: str = "reference") -> Reference:
         D = len(names)
         N = PAPER.n_primitives
         sizes = {"shape": K * D * N, "amplitude": K * D, "start": D, "timing": K}
+        n_design = sum(sizes.values()) + 2 * K * D  # _design: the z-scores, |z| of the goals, RMS z of the shape
+        sizes["heading"] = K * D  # recognition only
         mean, spread = {}, {}
-        for g in GROUPS:
+        for g in sizes:
             mean[g] = np.asarray(data["mean"][g], dtype=float)
             spread[g] = np.asarray(data["spread"][g], dtype=float)
             if mean[g].shape != (sizes[g],) or spread[g].shape != (sizes[g],):
@@ -752,14 +862,15 @@ def reference_from_dict(data: dict, *, where: str = "reference") -> Reference:
         direction = data.get("direction")
         if direction is not None:
             direction = np.asarray(direction, dtype=float)
-            if direction.shape != (sum(sizes.values()),):
-                raise TrainerError(f"{where}: direction must have {sum(sizes.values())} values")
+            if direction.shape != (n_design,):
+                raise TrainerError(f"{where}: direction must have {n_design} values")
             if not (isinstance(data.get("s_half"), (int, float)) and data["s_half"] > 0):
                 raise TrainerError(f"{where}: a direction needs s_half > 0")
         return Reference(name=str(data["name"]), joint_names=names, n_segments=K, mean=mean, spread=spread,
                          trajectory=np.asarray(data["trajectory"], dtype=float), direction=direction,
                          s_half=data.get("s_half"), n_demos=int(data["n_demos"]),
                          n_incorrect=int(data.get("n_incorrect", 0)), settings=settings,
+                         cyclic=bool(data.get("cyclic", False)),
                          provenance=dict(data.get("provenance", {})))
     except (KeyError, TypeError) as exc:
         raise TrainerError(f"{where}: malformed reference ({exc!r})") from None

@@ -24,7 +24,7 @@ def run(args) -> int:
     refs = T.load_references(args.references)
     best, d = T.classify(rec, refs)
     if args.json:
-        print(json.dumps({"exercise": best.name, "deviation": d}))
+        print(json.dumps({"exercise": best.name, "recognition_distance": d}))
     else:
-        print(f"{rec.source}: {best.name} (deviation {d:.2f})")
+        print(f"{rec.source}: {best.name} (recognition distance {d:.2f})")
     return 0
