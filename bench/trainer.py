@@ -55,12 +55,12 @@ def load_prmd(root: Path):
 
 def ui_prmd(root: Path) -> dict:
     recs = load_prmd(root)
-    out = {"auc_weight_space": {}, "auc_weight_space_unsupervised": {}, "auc_trajectory_baseline": {},
+    out = {"auc_weight_space": {}, "auc_weight_space_calibrated": {}, "auc_score": {}, "auc_weight_space_unsupervised": {}, "auc_trajectory_baseline": {},
            "rejected": {}, "n_scored": {}}
     subjects = sorted({r.info.subject for r in recs})
     recog_ok = recog_n = 0
     for m in MOVEMENTS:
-        learned, unsup, base, cor, rejected = [], [], [], [], []
+        learned, calibrated, score, unsup, base, cor, rejected = [], [], [], [], [], [], []
         for s in subjects:
             train = [r for r in recs if r.info.movement == m and r.info.subject != s]
             test = [r for r in recs if r.info.movement == m and r.info.subject == s]
@@ -74,11 +74,14 @@ def ui_prmd(root: Path) -> dict:
                     rejected.append(f"{Path(r.source).name}: {str(exc).split(': ', 1)[-1][:80]}")
                     continue
                 learned.append(T.learned_deviation(ref, f))
+                calibrated.append(learned[-1] / ref.s_half)
+                score.append(-T.compare(ref, r).score)  # higher = worse, as the deviations
                 unsup.append(T.unsupervised_deviation(ref, f))
                 base.append(T.trajectory_rmse(r, tc))
                 cor.append(r.info.correct)
         cor = np.array(cor)
-        for key, v in (("auc_weight_space", learned), ("auc_weight_space_unsupervised", unsup),
+        for key, v in (("auc_weight_space", learned), ("auc_weight_space_calibrated", calibrated),
+                       ("auc_score", score), ("auc_weight_space_unsupervised", unsup),
                        ("auc_trajectory_baseline", base)):
             v = np.array(v)
             out[key][m] = round(auc(v[~cor], v[cor]), 3)
