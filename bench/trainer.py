@@ -6,7 +6,9 @@ UI-PRMD Vicon m07-m10, leave-one-subject-out: for each held-out subject the refe
 direction) is built from the other subjects' correct and incorrect executions only; the held-out subject's
 executions are scored. Keys:
 
-- ``auc_weight_space[mXX]``: ROC AUC correct vs incorrect of the score's deviation (learned direction);
+- ``auc_weight_space[mXX]``: ROC AUC correct vs incorrect of the score's deviation s (learned direction);
+- ``auc_weight_space_calibrated[mXX]``: the same for s / s_half (s in units of each fold's learned boundary);
+- ``auc_score[mXX]``: the same for the 0-100 score of :func:`tfs.trainer.compare` (what a user sees);
 - ``auc_weight_space_unsupervised[mXX]``: the same for the unsupervised deviation D (correct demos only);
 - ``auc_trajectory_baseline[mXX]``: joint-angle RMSE to the nearest correct execution of the other subjects after
   time normalisation (:func:`tfs.trainer.trajectory_rmse`);
