@@ -51,10 +51,18 @@ the spread. Two deviations:
 to their own mean before averaging (3 rounds): the same out-and-back exercise started from the other end (UI-PRMD
 m09: s01 starts at the external end, s02-s05 at the internal end) is then one mode.
 
-Measured with the cyclic alignment and the design above (``bench/trainer.py``): learned 0.91 0.94 0.90 0.91,
-unsupervised D 0.80 0.82 0.79 0.68, recognition 0.964 (UI-PRMD), 0.903 (UE-ADL). Without the alignment m09's
-learned AUC is 0.61; with alignment but the signed z only 0.91 0.91 0.91 0.83 (m10's incorrect executions deviate
-both ways: over- and under-elevation, plane too frontal or too sagittal). Older measurements, before both:
+Measured with the cyclic alignment and the design above (``bench/trainer.py``, m07 m08 m09 m10): learned
+deviation s 0.908 0.936 0.900 0.911, the 0-100 score 0.920 0.937 0.896 0.907, unsupervised D 0.80 0.82 0.79 0.68;
+recognition 0.964 (UI-PRMD), 0.903 (UE-ADL). Without the alignment m09's learned AUC is 0.61; with alignment but
+the signed z only 0.91 0.91 0.91 0.83 (m10's incorrect executions deviate both ways: over- and under-elevation,
+plane too frontal or too sagittal). l2 = 3 and :data:`HEADING_FLOOR` were chosen on these same pooled
+leave-one-subject-out numbers (l2 = 1 gives m09 0.895 for the score, 10 gives 0.883; l2 picked per fold by an inner
+leave-one-subject-out loop over the four training subjects gives 0.880), so m09's 0.90 is, if anything,
+optimistic. Within each held-out subject m09 separates at 0.90-1.00; the pooled AUC is limited by offsets between
+subjects (all of s05's correct repetitions score above the boundary learned from the others: its shoulder flexion
+and rotation range differ by 2-5 spreads), which a learner trained on four subjects does not see. Tried without
+gain: an ensemble over l2, a nearest-correct-demonstration distance as a feature, robust (MAD) spreads, scoring
+each training subject against a reference without it, a tie-free score mapping. Older measurements, before both:
 
 Measured on UI-PRMD Vicon m07-m10, leave-one-subject-out (ROC AUC correct vs incorrect, m07 m08 m09 m10).
 The first three rows are ``bench/trainer.py`` with this code; the others are exploratory variants on the same
