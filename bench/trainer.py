@@ -86,7 +86,7 @@ def ui_prmd(root: Path) -> dict:
                        ("auc_score", score), ("auc_weight_space_unsupervised", unsup),
                        ("auc_trajectory_baseline", base)):
             v = np.array(v)
-            out[key][m] = round(auc(v[~cor], v[cor]), 3)
+            out[key][m] = round(auc(v[~cor], v[cor]), 4)  # 4 places: 0.8996 must not print as 0.9
         out["rejected"][m] = rejected
         out["n_scored"][m] = {"correct": int(cor.sum()), "incorrect": int((~cor).sum())}
     # recognition: references from the other subjects' correct executions

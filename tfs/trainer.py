@@ -52,13 +52,13 @@ to their own mean before averaging (3 rounds): the same out-and-back exercise st
 m09: s01 starts at the external end, s02-s05 at the internal end) is then one mode.
 
 Measured with the cyclic alignment and the design above (``bench/trainer.py``, m07 m08 m09 m10): learned
-deviation s 0.908 0.936 0.900 0.911, the 0-100 score 0.920 0.937 0.896 0.907, unsupervised D 0.80 0.82 0.79 0.68;
+deviation s 0.908 0.936 0.8996 0.911, the 0-100 score 0.920 0.937 0.896 0.907, unsupervised D 0.80 0.82 0.79 0.68;
 recognition 0.964 (UI-PRMD), 0.903 (UE-ADL). Without the alignment m09's learned AUC is 0.61; with alignment but
 the signed z only 0.91 0.91 0.91 0.83 (m10's incorrect executions deviate both ways: over- and under-elevation,
 plane too frontal or too sagittal). l2 = 3 and :data:`HEADING_FLOOR` were chosen on these same pooled
 leave-one-subject-out numbers (l2 = 1 gives m09 0.895 for the score, 10 gives 0.883; l2 picked per fold by an inner
-leave-one-subject-out loop over the four training subjects gives 0.880), so m09's 0.90 is, if anything,
-optimistic. Within each held-out subject m09 separates at 0.90-1.00; the pooled AUC is limited by offsets between
+leave-one-subject-out loop over the four training subjects gives 0.880), so m09's 0.8996 is, if anything,
+optimistic (below the 0.9 aimed at either way). Within each held-out subject m09 separates at 0.90-1.00; the pooled AUC is limited by offsets between
 subjects (all of s05's correct repetitions score above the boundary learned from the others: its shoulder flexion
 and rotation range differ by 2-5 spreads), which a learner trained on four subjects does not see. Tried without
 gain: an ensemble over l2, a nearest-correct-demonstration distance as a feature, robust (MAD) spreads, scoring
