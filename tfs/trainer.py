@@ -58,9 +58,10 @@ the signed z only 0.91 0.91 0.91 0.83 (m10's incorrect executions deviate both w
 plane too frontal or too sagittal). l2 = 3 and :data:`HEADING_FLOOR` were chosen on these same pooled
 leave-one-subject-out numbers (l2 = 1 gives m09 0.895 for the score, 10 gives 0.883; l2 picked per fold by an inner
 leave-one-subject-out loop over the four training subjects gives 0.880), so m09's 0.8996 is, if anything,
-optimistic (below the 0.9 aimed at either way). Within each held-out subject m09 separates at 0.90-1.00; the pooled AUC is limited by offsets between
-subjects (all of s05's correct repetitions score above the boundary learned from the others: its shoulder flexion
-and rotation range differ by 2-5 spreads), which a learner trained on four subjects does not see. Tried without
+optimistic (below the 0.9 aimed at either way). Within each held-out subject m09 separates at 0.90-1.00; the
+pooled AUC is limited by offsets between subjects (all of s05's correct repetitions score above the boundary
+learned from the others: its shoulder flexion and rotation range differ by 2-5 spreads), which a learner trained
+on four subjects does not see. Tried without
 gain: an ensemble over l2, a nearest-correct-demonstration distance as a feature, robust (MAD) spreads, scoring
 each training subject against a reference without it, a tie-free score mapping. Older measurements, before both:
 
