@@ -26,7 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
+from tfs.datasets import arm_recording_files, load_arm_recording
 from tfs.model import fit_model
+from tfs.recording import RecordingError
 from tfs.replay import relative_rmse, replay
 
 DEFAULT_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
@@ -57,17 +59,14 @@ def _dmp_errors(rec) -> np.ndarray:
     return relative_rmse(Q, Y[:T])
 
 
-def _load(path: Path):
-    from tfs.datasets import load_ue_adl, load_ui_prmd
-
-    return load_ue_adl(path) if path.suffix == ".csv" else load_ui_prmd(path)
-
-
 def _ours(path: Path) -> dict:
     """Fit and replay one recording (in a worker process): per-DOF relative errors, or the failure."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        rec = _load(path)
+        try:
+            rec = load_arm_recording(path)
+        except RecordingError as exc:  # m10_s05_e09_angles_inc holds a single frame
+            return {"skipped": str(exc)}
         t0 = time.perf_counter()
         try:
             model = fit_model(rec)
@@ -83,7 +82,10 @@ def _ours(path: Path) -> dict:
 def _theirs(path: Path) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        rec = _load(path)
+        try:
+            rec = load_arm_recording(path)
+        except RecordingError as exc:
+            return {"skipped": str(exc)}
         try:
             return {"err": _dmp_errors(rec).tolist()}
         except Exception as exc:  # noqa: BLE001
@@ -99,23 +101,6 @@ def _pool_map(fn, items, jobs: int):
         return list(ex.map(fn, items, chunksize=4))
 
 
-def _files(root: Path) -> list:
-    """The benchmark set (tfs.datasets.iter_arm_recordings' files), skipping files that are no recording."""
-    from tfs.datasets import arm_recording_files
-    from tfs.recording import RecordingError
-
-    out = []
-    for f in arm_recording_files(root):
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                _load(f)
-        except RecordingError:
-            continue  # m10_s05_e09_angles_inc holds a single frame
-        out.append(f)
-    return out
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default=str(DEFAULT_DATA), help="folder with ue-adl/ and ui-prmd/")
@@ -126,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="worker processes (default: the number of CPUs; 1: in this process)")
     args = ap.parse_args(argv)
     root = Path(args.data)
-    files = _files(root)
+    files = arm_recording_files(root)
     if args.limit:
         files = files[: args.limit]
     if not files:
@@ -140,9 +125,12 @@ def main(argv: list[str] | None = None) -> int:
 
     ours: dict[str, list] = {}
     failures, no_motion, worst = [], [], []
+    skipped = [f"{f.relative_to(root).as_posix()}: {r['skipped']}" for f, r in zip(files, results) if "skipped" in r]
     for f, res in zip(files, results):
         rel = f.relative_to(root).as_posix()
         ds = rel.split("/")[0]
+        if "skipped" in res:
+            continue
         if "failure" in res:
             failures.append(f"{rel}: {res['failure']}")
             continue
@@ -154,14 +142,15 @@ def main(argv: list[str] | None = None) -> int:
             worst.append((float(e), f"{rel}:{name}"))
     all_ours = [e for v in ours.values() for e in v]
     result = {
-        "recordings": len(files),
+        "recordings": len(files) - len(skipped),
+        "skipped_files": skipped,
         "dof_trials": len(all_ours),
         "ours": {**_stats(all_ours), "per_dataset": {k: _stats(v) for k, v in sorted(ours.items())}},
         "failures": failures,
         "no_motion_dofs": no_motion,
         "total_time_s": wall,
         "jobs": args.jobs,
-        "cpu_time_s": float(sum(r["time_s"] for r in results)),
+        "cpu_time_s": float(sum(r.get("time_s", 0.0) for r in results)),
         "worst_10": [f"{e * 100:.3f}% {name}" for e, name in sorted(worst)[-10:]],
     }
     if not args.no_dmp:
@@ -171,6 +160,8 @@ def main(argv: list[str] | None = None) -> int:
         dmp_fail = []
         for f, res in zip(files, theirs_res):
             rel = f.relative_to(root).as_posix()
+            if "skipped" in res:
+                continue
             if "failure" in res:
                 dmp_fail.append(f"{rel}: {res['failure']}")
                 continue

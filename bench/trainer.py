@@ -77,7 +77,7 @@ def ui_prmd(root: Path) -> dict:
                     continue
                 learned.append(T.learned_deviation(ref, f))
                 calibrated.append(learned[-1] / ref.s_half)
-                score.append(-T.compare(ref, r).score)  # higher = worse, as the deviations
+                score.append(-T.score_features(ref, f)[0])  # higher = worse, as the deviations
                 unsup.append(T.unsupervised_deviation(ref, f))
                 base.append(T.trajectory_rmse(r, tc))
                 cor.append(r.info.correct)

@@ -274,16 +274,18 @@ def test_saturation_is_reported(human, arm):
     theta, theta_d, theta_dd = _reach()
     lim = np.array(human.effort_limits)
     lim[jm.index] = 5.0
+    sim_s = 1.5  # simulated time, not wall-clock time
     with pytest.warns(TorqueSaturationWarning, match="right_shoulder_Z"):
-        res = simulate(human, jm, TimeIndexedPlanner(theta, theta_d, theta_dd), duration_s=1.5, q0=q0,
+        res = simulate(human, jm, TimeIndexedPlanner(theta, theta_d, theta_dd), duration_s=sim_s, q0=q0,
                        torque_limits=lim)
     rep = res.saturation
     assert rep.any_saturated and rep.saturated_joints[0] == "right_shoulder_Z"
     i = human.joint_index("right_shoulder_Z")
-    assert rep.peak_abs_tau_nm[i] > 5.0 and 0.1 < rep.saturated_time_s[i] <= 1.5
+    # saturated for a sizeable part of the simulated reach, and never longer than the simulation
+    assert rep.peak_abs_tau_nm[i] > 5.0 and 0.1 < rep.saturated_time_s[i] <= sim_s
     assert np.max(np.abs(res.tau[:, 0])) <= 5.0 + 1e-12
     assert np.degrees(np.sqrt(np.mean(res.tracking_error**2))) > 1.0  # the weak arm cannot follow
-    unlimited = simulate(human, jm, TimeIndexedPlanner(theta, theta_d, theta_dd), duration_s=1.5, q0=q0)
+    unlimited = simulate(human, jm, TimeIndexedPlanner(theta, theta_d, theta_dd), duration_s=sim_s, q0=q0)
     assert not unlimited.saturation.any_saturated
 
 

@@ -109,6 +109,7 @@ __all__ = [
     "arm_recording_files",
     "bundled",
     "iter_arm_recordings",
+    "load_arm_recording",
     "load_recording",
     "load_ue_adl",
     "load_ui_prmd",
@@ -541,6 +542,12 @@ def arm_recording_files(root: str | os.PathLike[str]) -> list[Path]:
     return _ue_adl_files(r) + _ui_prmd_vicon_arm_files(r)
 
 
+def load_arm_recording(path: str | os.PathLike[str]) -> Recording:
+    """Load one file of the benchmark set (:func:`arm_recording_files`): a UE-ADL CSV or a UI-PRMD angle file."""
+    p = Path(path)
+    return load_ue_adl(p) if p.suffix == ".csv" else load_ui_prmd(p)
+
+
 def iter_arm_recordings(
     root: str | os.PathLike[str], *, skip_invalid: bool = True
 ) -> Iterator[tuple[str, Recording]]:
@@ -577,7 +584,7 @@ def iter_arm_recordings(
     for f in files:
         rel = f.relative_to(r).as_posix()
         try:
-            rec = load_ue_adl(f) if f.suffix == ".csv" else load_ui_prmd(f)
+            rec = load_arm_recording(f)
         except RecordingError as exc:
             if not skip_invalid:
                 raise

@@ -123,6 +123,7 @@ __all__ = [
     "classify",
     "trajectory_rmse",
     "learned_deviation",
+    "score_features",
     "recognition_distance",
     "save_reference",
     "load_reference",
@@ -484,6 +485,17 @@ def learned_deviation(ref: "Reference", f: Features) -> float:
     return float(_design(ref, ref.z(f)) @ ref.direction)
 
 
+def score_features(ref: "Reference", f: Features) -> tuple[float, str, float]:
+    """(score 0-100, method, deviation) of features ``f`` (aligned, :meth:`Reference.align`): the learned
+    deviation s mapped by ``100 * 2 ** (-max(s, 0) / s_half)`` when the reference has a learned direction, else
+    the unsupervised D by ``100 * 2 ** (-(D / D_HALF) ** 2)`` (module docstring)."""
+    if ref.direction is not None:
+        s = learned_deviation(ref, f)
+        return 100.0 * 2.0 ** (-max(s, 0.0) / ref.s_half), "learned", s
+    D = unsupervised_deviation(ref, f)
+    return 100.0 * 2.0 ** (-((D / D_HALF) ** 2)), "unsupervised", D
+
+
 def _logistic(X: np.ndarray, y: np.ndarray, l2: float) -> tuple[np.ndarray, float]:
     """L2-regularised logistic regression by Newton's method (intercept not penalised)."""
     n, p = X.shape
@@ -706,13 +718,7 @@ def compare(reference: Reference, recording, *, references: Sequence[Reference] 
                            f"spreads of the reference's demonstrations (above {OTHER_EXERCISE_D:g}){guess}. "
                            "Compare it with the reference of the exercise it is")
     z = reference.z(f)
-    if reference.direction is not None:
-        s = learned_deviation(reference, f)
-        score = 100.0 * 2.0 ** (-max(s, 0.0) / reference.s_half)
-        method, dev = "learned", s
-    else:
-        score = 100.0 * 2.0 ** (-((D / D_HALF) ** 2))
-        method, dev = "unsupervised", D
+    score, method, dev = score_features(reference, f)
     K, Dn = reference.n_segments, len(reference.joint_names)
     N = f.U.shape[2]
     v = f.vector(reference.settings)
