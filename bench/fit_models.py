@@ -125,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
 
     ours: dict[str, list] = {}
     failures, no_motion, worst = [], [], []
-    skipped = [f"{f.relative_to(root).as_posix()}: {r['skipped']}" for f, r in zip(files, results) if "skipped" in r]
+    skipped = [r["skipped"] for r in results if "skipped" in r]  # the loader's message names the file
     for f, res in zip(files, results):
         rel = f.relative_to(root).as_posix()
         ds = rel.split("/")[0]

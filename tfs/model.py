@@ -583,18 +583,13 @@ def _fit_piece(q, qd, theta0: float, v0: float, rate_hz: float, base: TFSParams,
     G = float(q[-1] - theta0)
     params = piece_params(base, G, L / rate_hz, settings, excursion=float(np.max(np.abs(q - theta0))), jump=jump)
     cs = sensitivity
-    if cs > 0:  # exit-state sensitivities d v_i(T) / d v0 and d v_i(T) / dG, by finite differences
-        dv = 1e-6 * max(1.0, abs(v0))
-        dG = 1e-6 * max(1e-3, abs(G))
-        X3, V3 = primitive_regressors(params, [G, G, G + dG], n_samples=L + 1, rate_hz=rate_hz,
-                                      v0=[v0, v0 + dv, v0], substep_rate_hz=settings.substep_rate_hz)
-        X, V = X3[:, 0, :], V3[:, 0, :]
-        S_v = (V3[-1, 1] - V3[-1, 0]) / dv
-        S_G = (V3[-1, 2] - V3[-1, 0]) / dG
-    else:
-        X, V = primitive_regressors(params, [G], n_samples=L + 1, rate_hz=rate_hz, v0=[v0],
-                                    substep_rate_hz=settings.substep_rate_hz)
-        X, V = X[:, 0, :], V[:, 0, :]
+    Gs, v0s = [G], [v0]
+    if cs > 0:  # two more runs, for the exit-state sensitivities d v_i(T) / d v0 and d v_i(T) / dG
+        dv, dG = 1e-6 * max(1.0, abs(v0)), 1e-6 * max(1e-3, abs(G))
+        Gs, v0s = [G, G, G + dG], [v0, v0 + dv, v0]
+    Xs, Vs = primitive_regressors(params, Gs, n_samples=L + 1, rate_hz=rate_hz, v0=v0s,
+                                  substep_rate_hz=settings.substep_rate_hz)
+    X, V = Xs[:, 0, :], Vs[:, 0, :]
     a = settings.velocity_weight_s
     A = np.vstack([X, a * V]) if a > 0 else X
     b = np.concatenate([q - theta0, a * qd]) if a > 0 else q - theta0
@@ -602,6 +597,8 @@ def _fit_piece(q, qd, theta0: float, v0: float, rate_hz: float, base: TFSParams,
         # The piece's exit velocity moves by (S_v . w) dv0 - (S_G . w) dtheta0 when its start state moves: rows
         # that pull both towards 0 (made dimensionless with the piece's duration T), weighted like a velocity
         # error of the piece's RMS speed on every sample.
+        S_v = (Vs[-1, 1] - Vs[-1, 0]) / dv
+        S_G = (Vs[-1, 2] - Vs[-1, 0]) / dG
         T = L / rate_hz
         vs = max(float(np.sqrt(np.mean(qd * qd))), 1e-3)
         c = cs * math.sqrt(L + 1) * a * vs
