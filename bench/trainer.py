@@ -4,7 +4,9 @@
 
 UI-PRMD Vicon m07-m10, leave-one-subject-out: for each held-out subject the reference (mean, spread and learned
 direction) is built from the other subjects' correct and incorrect executions only; the held-out subject's
-executions are scored. Keys:
+executions are scored. References are over :data:`tfs.datasets.UI_PRMD_TRAINER_JOINTS` (the four arm DOFs and
+the thorax); ``arm_only`` repeats the AUCs and the recognition with the four arm DOFs of the same recordings
+(same frames), so the difference is the thorax alone. Keys:
 
 - ``auc_weight_space[mXX]``: ROC AUC correct vs incorrect of the score's deviation s (learned direction);
 - ``auc_weight_space_calibrated[mXX]``: the same for s / s_half (s in units of each fold's learned boundary);
@@ -32,9 +34,11 @@ from pathlib import Path
 import numpy as np
 
 from tfs import trainer as T
-from tfs.datasets import load_ue_adl, load_ui_prmd
+from tfs.datasets import UI_PRMD_TRAINER_JOINTS, load_ue_adl, load_ui_prmd
+from tfs.recording import ARM_DOFS_RIGHT
 
 MOVEMENTS = ("m07", "m08", "m09", "m10")
+JOINTS = UI_PRMD_TRAINER_JOINTS["R"]
 
 
 def auc(pos, neg) -> float:
@@ -49,14 +53,18 @@ def load_prmd(root: Path):
         for m in MOVEMENTS:
             for f in sorted((root / "ui-prmd" / folder / "Vicon" / "Angles").glob(f"{m}_*angles*.txt.gz")):
                 try:
-                    recs.append(load_ui_prmd(f))
+                    recs.append(load_ui_prmd(f, joints=JOINTS))
                 except ValueError:
                     continue  # m10_s05_e09_inc holds a single frame
     return recs
 
 
-def ui_prmd(root: Path) -> dict:
-    recs = load_prmd(root)
+def moves(r) -> bool:
+    """Not a recording without movement (m10_s05_e01: constant angles), which no reference can learn from."""
+    return float(np.ptp(r.angles_rad)) > 0
+
+
+def ui_prmd(recs, joints) -> dict:
     out = {"auc_weight_space": {}, "auc_weight_space_calibrated": {}, "auc_score": {}, "auc_weight_space_unsupervised": {}, "auc_trajectory_baseline": {},
            "rejected": {}, "n_scored": {}}
     subjects = sorted({r.info.subject for r in recs})
@@ -66,9 +74,9 @@ def ui_prmd(root: Path) -> dict:
         for s in subjects:
             train = [r for r in recs if r.info.movement == m and r.info.subject != s]
             test = [r for r in recs if r.info.movement == m and r.info.subject == s]
-            tc = [r for r in train if r.info.correct and np.ptp(r.angles_rad) > 0]
-            ti = [r for r in train if not r.info.correct and np.ptp(r.angles_rad) > 0]
-            ref = T.make_reference(tc, incorrect=ti, name=m)
+            tc = [r for r in train if r.info.correct and moves(r)]
+            ti = [r for r in train if not r.info.correct and moves(r)]
+            ref = T.make_reference(tc, incorrect=ti, name=m, joint_names=joints)
             for r in test:
                 try:
                     f = ref.align(T.features(r, ref.n_segments, joint_names=ref.joint_names))
@@ -79,7 +87,7 @@ def ui_prmd(root: Path) -> dict:
                 calibrated.append(learned[-1] / ref.s_half)
                 score.append(-T.score_features(ref, f)[0])  # higher = worse, as the deviations
                 unsup.append(T.unsupervised_deviation(ref, f))
-                base.append(T.trajectory_rmse(r, tc))
+                base.append(T.trajectory_rmse(r.select(joints), tc))
                 cor.append(r.info.correct)
         cor = np.array(cor)
         for key, v in (("auc_weight_space", learned), ("auc_weight_space_calibrated", calibrated),
@@ -92,9 +100,9 @@ def ui_prmd(root: Path) -> dict:
     # recognition: references from the other subjects' correct executions
     for s in subjects:
         refs = [T.make_reference([r for r in recs if r.info.movement == m and r.info.subject != s and r.info.correct
-                                  and np.ptp(r.angles_rad) > 0], name=m) for m in MOVEMENTS]
+                                  and moves(r)], name=m, joint_names=joints) for m in MOVEMENTS]
         for r in recs:
-            if r.info.subject != s or np.ptp(r.angles_rad) == 0:
+            if r.info.subject != s or not moves(r):
                 continue
             try:
                 best, _ = T.classify(r, refs)
@@ -145,7 +153,11 @@ def main(argv=None) -> int:
         return 2
     warnings.simplefilter("ignore")
     t0 = time.perf_counter()
-    out = ui_prmd(args.data)
+    recs = load_prmd(args.data)
+    out = {"joints": list(JOINTS), **ui_prmd(recs, JOINTS)}
+    arm = ui_prmd(recs, ARM_DOFS_RIGHT)
+    out["arm_only"] = {k: arm[k] for k in ("auc_weight_space", "auc_score", "auc_trajectory_baseline",
+                                           "recognition_accuracy_ui_prmd")}
     out.update(ue_adl(args.data))
     out["wall_s"] = round(time.perf_counter() - t0, 1)
     print(json.dumps(out, indent=1))

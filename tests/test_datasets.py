@@ -15,17 +15,19 @@ from tfs.datasets import (
     BUNDLED,
     BUNDLED_DEFAULT,
     UE_ADL_COLUMNS,
+    UI_PRMD_TRAINER_JOINTS,
     UeAdlInfo,
     UiPrmdInfo,
     arm_recording_files,
     bundled,
     iter_arm_recordings,
     load_recording,
+    load_recording_for,
     load_ue_adl,
     load_ui_prmd,
 )
 from tfs.io_csv import write_csv
-from tfs.recording import ARM_DOFS_LEFT, ARM_DOFS_RIGHT, RecordingError, RecordingWarning
+from tfs.recording import ARM_DOFS_LEFT, ARM_DOFS_RIGHT, MissingJointsError, RecordingError, RecordingWarning
 
 UE_ADL_HEADER = (
     "Finger Velocity,Scap_X,Scap_Y,Scap_Z,Shoulder horiz abd-adduction,Shoulder flexion-extension,"
@@ -193,6 +195,43 @@ def test_ui_prmd_dropouts_trimmed_or_refused(tmp_path):
         load_ui_prmd(p)
 
 
+def test_ui_prmd_named_columns(tmp_path):
+    t = np.linspace(0.0, 1.0, 50)[:, None]
+    data = np.arange(117)[None, :] + 10 * t  # column j holds j + 10 t deg: which column was read is visible
+    p = _ui_prmd_file(tmp_path / "m09_s01_e01_angles.txt.gz", data)
+    rec = load_ui_prmd(p, joints=["thorax.Z", "right_elbow_flexion", "thorax.Y"])
+    assert rec.joint_names == ("thorax.Z", "right_elbow_flexion", "thorax.Y")
+    np.testing.assert_allclose(rec.angles_deg[0], [23, 90, 21], atol=1e-6)
+    rec = load_recording(p, joints=UI_PRMD_TRAINER_JOINTS["R"])  # load_recording passes the names on
+    assert rec.joint_names == UI_PRMD_TRAINER_JOINTS["R"]
+    np.testing.assert_allclose(rec.angles_deg[0], [84, 85, 86, 90, 21, 22, 23], atol=1e-6)
+    with pytest.raises(MissingJointsError, match=r"no column\(s\) 'thorax\.Q' in a UI-PRMD vicon file.*<joint>\.<axis>"):
+        load_ui_prmd(p, joints=["right_elbow_flexion", "thorax.Q"])
+    with pytest.raises(RecordingError, match="lists a column twice"):
+        load_ui_prmd(p, joints=["thorax.Y", "thorax.Y"])
+    with pytest.raises(RecordingError, match="not both"):
+        load_ui_prmd(p, joints=["thorax.Y"], all_columns=True)
+    # a file without the asked-for columns is loaded as it is for a comparison, which then names what is missing
+    assert load_recording_for(p, ["thorax.Y", "pelvis.W"]).joint_names == ARM_DOFS_RIGHT
+    assert load_recording_for(p, ["thorax.X"]).joint_names == ("thorax.X",)
+
+
+def test_ui_prmd_dropout_of_one_joint_is_trimmed(tmp_path):
+    # the Vicon export zeroes a lost segment: the thorax alone is 0 in the first frames of some files
+    data = np.tile(np.linspace(10, 40, 60)[:, None], (1, 117))
+    data[:5, 21:24] = 0.0
+    p = _ui_prmd_file(tmp_path / "a" / "m07_s01_e01_angles.txt.gz", data)
+    assert load_ui_prmd(p).n_samples == 60  # the arm alone has no dropout
+    with pytest.warns(RecordingWarning, match=r"cut 5 leading and 0 trailing dropout frame"):
+        rec = load_ui_prmd(p, joints=UI_PRMD_TRAINER_JOINTS["R"])
+    assert rec.n_samples == 55 and rec.angles_deg[:, 4:].min() > 0
+    data[20:22, 22] = 0.0  # one axis of the thorax at 0 is a value, not a dropout
+    data[40:42, 21:24] = 0.0
+    p = _ui_prmd_file(tmp_path / "b" / "m07_s01_e01_angles.txt.gz", data)
+    with pytest.raises(RecordingError, match=r"exactly 0 \(a tracking dropout\) in interior frames 40-41"):
+        load_ui_prmd(p, joints=UI_PRMD_TRAINER_JOINTS["R"])
+
+
 def test_npy_and_npz(tmp_path):
     q = np.deg2rad(np.linspace(0, 20, 30))[:, None] * [1.0, -1.0]
     np.save(tmp_path / "a.npy", q)
@@ -258,6 +297,28 @@ def test_real_arm_columns_have_no_euler_wrap_but_dropouts_are_cut(shared_data):
         arm = load_ui_prmd(p)
     speed = np.abs(np.diff(arm.angles_deg, axis=0)) * arm.rate_hz
     assert arm.time_s[0] == pytest.approx(0.48) and speed.max() < 1000.0
+
+
+def test_real_thorax_dropouts_are_cut(shared_data):
+    # Measured: the thorax alone (not the arm) is 0 in the first 9-63 frames of 7 Vicon m07-m10 files and the last
+    # 3 of m08_s05_e10 (e.g. the first 9 of m07_s03_e01, then a 19.8 deg step to its posture); they are cut, and
+    # no thorax step above 5 deg between frames remains.
+    steps = []
+    for f in arm_recording_files(shared_data):
+        if f.suffix == ".gz":
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    rec = load_ui_prmd(f, joints=UI_PRMD_TRAINER_JOINTS["R"])
+            except RecordingError:
+                continue  # m10_s05_e09_inc: one frame
+            if rec.n_samples > 1:
+                steps.append(np.abs(np.diff(rec.angles_deg[:, 4:], axis=0)).max())
+    assert len(steps) > 390 and max(steps) < 5.0
+    p = shared_data / "ui-prmd" / "Segmented Movements" / "Vicon" / "Angles" / "m07_s03_e01_angles.txt.gz"
+    assert (np.loadtxt(p, delimiter=",")[:9, 21:24] == 0).all()
+    with pytest.warns(RecordingWarning, match="cut 9 leading"):
+        assert load_ui_prmd(p, joints=UI_PRMD_TRAINER_JOINTS["R"]).time_s[0] == pytest.approx(0.09)
 
 
 def test_real_branch_flip_is_reported_after_unwrap(shared_data):

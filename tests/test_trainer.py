@@ -79,6 +79,29 @@ def test_json_shape(recs, tmp_path, capsys):
     assert T.compare(loaded, c).score == pytest.approx(100.0, abs=1e-6)
 
 
+def test_reference_over_the_arm_and_the_thorax(tmp_path, capsys):
+    """--joints ui-prmd builds a reference over the arm and the thorax; compare and classify then load the thorax
+    from the recording (a UI-PRMD file gives only the arm by default)."""
+    from tfs.datasets import UI_PRMD_TRAINER_JOINTS
+
+    ref_path = tmp_path / "refs" / "m07.json"
+    ref_path.parent.mkdir()
+    assert main(["compare", "--make-reference", str(ref_path), str(bundled(CORRECT)), "--joints", "ui-prmd"]) == 0
+    assert "thorax.Y" in capsys.readouterr().out
+    assert T.load_reference(ref_path).joint_names == UI_PRMD_TRAINER_JOINTS["R"]
+    assert main(["compare", str(ref_path), str(bundled(INCORRECT)), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert list(out["per_dof"]) == list(UI_PRMD_TRAINER_JOINTS["R"])
+    assert main(["classify", str(bundled(INCORRECT)), "--references", str(ref_path.parent)]) == 0
+    assert "m07" in capsys.readouterr().out
+    assert main(["compare", str(ref_path), str(bundled(INCORRECT)), "--joints", "ui-prmd"]) == 2
+    assert "applies with --make-reference" in capsys.readouterr().err
+    # a recording without the thorax: the comparison names what is missing
+    c = load_recording(bundled(CORRECT))
+    with pytest.raises(T.TrainerError, match=r"joint\(s\) thorax\.Y, thorax\.X, thorax\.Z are not in the recording"):
+        T.compare(T.load_reference(ref_path), c)
+
+
 def test_wrong_joints_and_too_short_are_refused(recs):
     c, _ = recs
     ref = T.make_reference([c])
@@ -130,6 +153,34 @@ def test_leave_one_subject_out_subset(shared_data):
     c, i = np.array(scores_c), np.array(scores_i)
     auc = np.mean(i[:, None] > c[None, :])
     assert auc > 0.75, auc
+
+
+def test_leave_one_subject_out_m09_with_the_thorax(shared_data):
+    """Shoulder rotation (m09), every subject held out in turn, references over the arm and the thorax: correct and
+    incorrect executions of the held-out subject separate (bench/trainer.py measures the AUC: 0.92)."""
+    from tfs.datasets import UI_PRMD_TRAINER_JOINTS, load_ui_prmd
+
+    base = shared_data / "ui-prmd"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        recs = [load_ui_prmd(f, joints=UI_PRMD_TRAINER_JOINTS["R"])
+                for folder in ("Segmented Movements", "Incorrect Segmented Movements")
+                for f in sorted((base / folder / "Vicon" / "Angles").glob("m09_*"))]
+    subjects = sorted({r.info.subject for r in recs})
+    assert len(subjects) == 5
+    dev, cor = [], []
+    for s in subjects:
+        train = [r for r in recs if r.info.subject != s]
+        ref = T.make_reference([r for r in train if r.info.correct],
+                               incorrect=[r for r in train if not r.info.correct], name="m09")
+        assert ref.cyclic and ref.joint_names == UI_PRMD_TRAINER_JOINTS["R"]
+        for r in recs:
+            if r.info.subject == s:
+                dev.append(T.compare(ref, r).deviation)
+                cor.append(r.info.correct)
+    dev, cor = np.array(dev), np.array(cor)
+    auc = np.mean(dev[~cor][:, None] > dev[cor][None, :])
+    assert auc > 0.85, auc
 
 
 # --- cyclic alignment and recognition ------------------------------------------------------------------------

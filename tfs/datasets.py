@@ -34,7 +34,9 @@ The sensor is told by the column count:
 
 - Vicon, 100 Hz, 117 columns = 39 joints x (Y, X, Z). Right shoulder = joint 28 -> columns 84, 85, 86;
   right elbow = joint 30 -> column 90 (only its first component moves). Left: shoulder = joint 27 -> columns
-  81, 82, 83; elbow = joint 29 -> column 87.
+  81, 82, 83; elbow = joint 29 -> column 87. Any other column loads by its ``<joint>.<axis>`` name
+  (``joints=``): :data:`UI_PRMD_TRAINER_JOINTS` adds the thorax (joint 7, columns 21-23, ``thorax.Y``,
+  ``thorax.X``, ``thorax.Z``) to the arm, for the Virtual Trainer (:mod:`tfs.trainer`).
 
   ===========  ==========================  ====  ========================================
   column       canonical name              sign  meaning
@@ -64,6 +66,9 @@ Defects of the real files, as measured here over the benchmark set (Vicon m07-m1
   any > 180 deg jump and notes what remains (``all_columns=True`` shows them).
 - Tracking dropouts coded as exact zeros in the arm columns: 30/121/48 leading frames in m10_s05_e02,
   m10_s05_e02_inc, m10_s02_e01, 29 trailing frames in m10_s05_e06_inc. They are cut (``trim_dropouts``).
+  The thorax (columns 21-23) alone is zero in the first 9-63 frames of m07_s03_e01, m07_s04_e01, m10_s03_e01
+  and of m07_s03_e01_inc, m07_s04_e01_inc, m07_s05_e01_inc, m10_s03_e01_inc, and in the last 3 of m08_s05_e10:
+  cut too when the thorax is loaded (``joints``).
 - Arm columns zero throughout: m10_s05_e01 (correct and incorrect), m10_s05_e07_inc, e08_inc, e10_inc: a
   recording with no movement; loads fine, fitting must refuse it.
 - Single-frame steps of about 25 deg (2400-2550 deg/s) in right_shoulder_rotation (column 86) of
@@ -90,7 +95,15 @@ from pathlib import Path
 import numpy as np
 
 from .io_csv import read_csv, read_table
-from .recording import ARM_DOFS_LEFT, ARM_DOFS_RIGHT, Recording, RecordingError, RecordingWarning, format_ranges
+from .recording import (
+    ARM_DOFS_LEFT,
+    ARM_DOFS_RIGHT,
+    MissingJointsError,
+    Recording,
+    RecordingError,
+    RecordingWarning,
+    format_ranges,
+)
 
 __all__ = [
     "BUNDLED",
@@ -103,6 +116,8 @@ __all__ = [
     "UI_PRMD_VICON_COLUMNS",
     "UI_PRMD_VICON_RATE_HZ",
     "UI_PRMD_VICON_JOINTS",
+    "UI_PRMD_THORAX",
+    "UI_PRMD_TRAINER_JOINTS",
     "UI_PRMD_KINECT_JOINTS",
     "UeAdlInfo",
     "UiPrmdInfo",
@@ -111,6 +126,7 @@ __all__ = [
     "iter_arm_recordings",
     "load_arm_recording",
     "load_recording",
+    "load_recording_for",
     "load_ue_adl",
     "load_ui_prmd",
 ]
@@ -131,6 +147,13 @@ UE_ADL_TASKS = {"F": "reach forward", "A": "reach across", "D": "drinking", "C":
 # side -> 0-based column indices for (shoulder_flexion, shoulder_abduction, shoulder_rotation, elbow_flexion)
 UI_PRMD_VICON_COLUMNS: dict[str, tuple[int, int, int, int]] = {"R": (84, 85, 86, 90), "L": (81, 82, 83, 87)}
 UI_PRMD_KINECT_COLUMNS: dict[str, tuple[int, int, int, int]] = {"R": (33, 34, 35, 36), "L": (21, 22, 23, 24)}
+UI_PRMD_THORAX: tuple[str, str, str] = ("thorax.Y", "thorax.X", "thorax.Z")
+"""The Vicon thorax angles (joint 7, columns 21-23), as recorded: the trunk posture that a shoulder exercise is
+done wrong with (leaning, twisting). Their anatomical axes are not documented by the dataset."""
+UI_PRMD_TRAINER_JOINTS: dict[str, tuple[str, ...]] = {
+    "R": ARM_DOFS_RIGHT + UI_PRMD_THORAX, "L": ARM_DOFS_LEFT + UI_PRMD_THORAX}
+"""The joints of a Virtual Trainer reference of a UI-PRMD Vicon shoulder exercise: the four arm DOFs and the
+thorax (:mod:`tfs.trainer`: with the thorax, correct and incorrect executions separate better in every exercise)."""
 _VICON_NCOLS = 117
 _KINECT_NCOLS = 66
 UI_PRMD_MOVEMENTS = {
@@ -309,9 +332,41 @@ def _all_column_names(sensor: str) -> tuple[str, ...]:
     return tuple(f"{j}.{k}" for j in UI_PRMD_KINECT_JOINTS for k in ("c0", "c1", "c2"))
 
 
-def _zero_runs(raw: np.ndarray) -> tuple[int, int, np.ndarray]:
-    """Leading and trailing counts of rows that are exactly 0 in every column, and the interior such rows."""
-    zero = (raw == 0.0).all(axis=1)
+def _ui_prmd_columns(p: str, sensor: str, side: str, joints) -> tuple[tuple[str, ...], list[int]]:
+    """Names and 0-based column indices of ``joints`` (canonical arm names of ``side`` or ``<joint>.<axis>``)."""
+    wanted = (joints,) if isinstance(joints, str) else tuple(joints)
+    if not wanted:
+        raise RecordingError(f"{p}: joints is empty; name at least one column (e.g. {_canonical(side)[0]!r})")
+    if len(set(wanted)) != len(wanted):
+        raise RecordingError(f"{p}: joints lists a column twice: {wanted!r}")
+    arm_cols = (UI_PRMD_VICON_COLUMNS if sensor == "vicon" else UI_PRMD_KINECT_COLUMNS)[side]
+    index = dict(zip(_canonical(side), arm_cols))
+    index.update({name: j for j, name in enumerate(_all_column_names(sensor))})
+    unknown = [n for n in wanted if not isinstance(n, str) or n not in index]
+    if unknown:
+        example = "thorax.Y" if sensor == "vicon" else "chest.c0"
+        raise MissingJointsError(
+            f"{p}: no column(s) {', '.join(map(repr, unknown))} in a UI-PRMD {sensor} file; name the arm DOFs "
+            f"({', '.join(_canonical(side))}) or any column as <joint>.<axis> (e.g. {example!r})"
+        )
+    return wanted, [index[n] for n in wanted]
+
+
+def _dropout_groups(names: Sequence[str], side: str) -> list[list[int]]:
+    """Columns that drop out together: the four arm DOFs as one group, every other joint's loaded axes as one."""
+    arm = set(_canonical(side))
+    groups: dict[str, list[int]] = {}
+    for j, name in enumerate(names):
+        groups.setdefault("arm" if name in arm else name.split(".")[0], []).append(j)
+    return list(groups.values())
+
+
+def _zero_runs(raw: np.ndarray, groups: Sequence[Sequence[int]]) -> tuple[int, int, np.ndarray]:
+    """Leading and trailing counts of dropout rows, and the interior such rows: rows in which every column of
+    some group is exactly 0."""
+    zero = np.zeros(raw.shape[0], dtype=bool)
+    for g in groups:
+        zero |= (raw[:, list(g)] == 0.0).all(axis=1)
     n = zero.size
     lead = int(np.argmin(zero)) if not zero.all() else n
     trail = int(np.argmin(zero[::-1])) if not zero.all() else n
@@ -320,9 +375,14 @@ def _zero_runs(raw: np.ndarray) -> tuple[int, int, np.ndarray]:
 
 
 def load_ui_prmd(
-    path: str | os.PathLike[str], *, side: str = "R", all_columns: bool = False, trim_dropouts: bool = True
+    path: str | os.PathLike[str],
+    *,
+    side: str = "R",
+    all_columns: bool = False,
+    trim_dropouts: bool = True,
+    joints: Sequence[str] | None = None,
 ) -> Recording:
-    """Load the four arm DOFs of a UI-PRMD angle file (Vicon or Kinect, told by the column count).
+    """Load the four arm DOFs (or other columns) of a UI-PRMD angle file (Vicon or Kinect, told by the column count).
 
     Parameters
     ----------
@@ -338,21 +398,31 @@ def load_ui_prmd(
         a lost segment as zeros; found at the start of m10_s02_e01, m10_s05_e02 and m10_s05_e02_inc and at the
         end of m10_s05_e06_inc). With True (default) leading and trailing dropout runs are cut, with a
         :class:`~tfs.recording.RecordingWarning` and a note; interior runs are an error. A file whose arm
-        columns are zero throughout (e.g. m10_s05_e01) is kept whole: a recording with no movement.
+        columns are zero throughout (e.g. m10_s05_e01) is kept whole: a recording with no movement. With
+        ``joints``, a dropout is a frame in which the arm columns are exactly 0 (the Vicon export zeroes the
+        thorax with the arm), and also one in which every loaded column of one other joint is (the thorax alone
+        is 0 in the first 9-63 frames of 7 files, e.g. m07_s03_e01, and in the last 3 of m08_s05_e10).
+    joints : sequence of str, optional
+        The columns to load, in this order: the canonical arm names of ``side`` and/or any column by its
+        ``<joint>.<axis>`` name (``thorax.Y``; Kinect ``chest.c0``), e.g. :data:`UI_PRMD_TRAINER_JOINTS`
+        (default: the four arm DOFs). Not with ``all_columns``.
 
     Returns
     -------
     Recording
-        Canonical arm DOF names, ``angles_rad`` shape (n_frames, 4) [rad], unwrapped (with a
+        Canonical arm DOF names (or ``joints``), ``angles_rad`` shape (n_frames, 4) [rad], unwrapped (with a
         :class:`~tfs.recording.RecordingWarning` per wrapped column), ``info`` a :class:`UiPrmdInfo`.
 
     Raises
     ------
     RecordingError
-        If the file cannot be read as numbers or has neither 117 (Vicon) nor 66 (Kinect) columns.
+        If the file cannot be read as numbers, has neither 117 (Vicon) nor 66 (Kinect) columns, or has no
+        column of a name in ``joints``.
     """
     p = str(path)
     the_side = _check_side(side, p)
+    if joints is not None and all_columns:
+        raise RecordingError(f"{p}: pass either joints=[...] or all_columns=True, not both")
     try:
         data = np.loadtxt(p, delimiter=",", ndmin=2)
     except FileNotFoundError:
@@ -384,27 +454,32 @@ def load_ui_prmd(
     )
     if all_columns:
         return Recording.from_array(data, joint_names=_all_column_names(sensor), rate_hz=rate, unit="deg", source=p, info=info)
+    names = _canonical(the_side)
+    if joints is not None:
+        names, cols = _ui_prmd_columns(p, sensor, the_side, joints)
     raw = data[:, list(cols)]
     notes: list[str] = []
     t0_s = 0.0
     if trim_dropouts:
-        lead, trail, interior = _zero_runs(raw)
+        lead, trail, interior = _zero_runs(raw, _dropout_groups(names, the_side))
         n = raw.shape[0]
         if interior.size:
             raise RecordingError(
-                f"{p}: the arm columns are exactly 0 (a tracking dropout) in interior frames "
+                f"{p}: the arm columns, or all loaded columns of a joint, are exactly 0 (a tracking dropout) in interior frames "
                 f"{format_ranges(interior)}; cut the file there or fill the frames"
             )
         if 0 < lead + trail < n:
-            msg = f"{p}: cut {lead} leading and {trail} trailing dropout frame(s) (arm columns exactly 0)"
+            msg = (f"{p}: cut {lead} leading and {trail} trailing dropout frame(s) (the arm columns, or all loaded "
+                   "columns of a joint, exactly 0)")
             warnings.warn(msg, RecordingWarning, stacklevel=2)
             notes.append(msg)
             raw = raw[lead : n - trail]
             t0_s = lead / rate
         elif lead == n:
-            notes.append(f"{p}: the arm columns are exactly 0 in every frame: no data / no movement")
+            notes.append(f"{p}: every frame is a dropout (the arm columns, or all loaded columns of a joint, exactly 0): "
+                         "no data / no movement")
     return Recording.from_array(
-        raw, joint_names=_canonical(the_side), rate_hz=rate, unit="deg", source=p, info=info, t0_s=t0_s, notes=notes
+        raw, joint_names=names, rate_hz=rate, unit="deg", source=p, info=info, t0_s=t0_s, notes=notes
     )
 
 
@@ -486,8 +561,9 @@ def load_recording(
     unit : {'rad', 'deg'}, optional
         Angle unit of CSV / npy files (default 'rad'); the datasets are degrees (only None or 'deg' accepted).
     joints : sequence of str, optional
-        Columns to keep, in order (CSV, datasets: canonical names); for .npy/.npz without names, the names
-        of the array's columns.
+        Columns to keep, in order (CSV and UE-ADL: canonical names; UI-PRMD: canonical arm names or any column
+        as ``<joint>.<axis>``, see :func:`load_ui_prmd`); for .npy/.npz without names, the names of the array's
+        columns.
 
     Returns
     -------
@@ -505,13 +581,30 @@ def load_recording(
     if fmt in ("ue-adl", "ui-prmd"):
         if unit not in (None, "deg"):
             raise RecordingError(f"{p}: {fmt} files are in degrees; unit={unit!r} cannot apply (leave it out)")
-        rec = load_ue_adl(p) if fmt == "ue-adl" else load_ui_prmd(p)
+        rec = load_ue_adl(p) if fmt == "ue-adl" else load_ui_prmd(p, joints=joints)
         if rate_hz is not None and abs(rate_hz - rec.rate_hz) > 1e-6 * rec.rate_hz:
             raise RecordingError(f"{p}: {fmt} files are sampled at {rec.rate_hz:g} Hz; rate_hz={rate_hz:g} cannot apply")
-        return rec.select(joints) if joints is not None else rec
+        return rec.select(joints) if joints is not None and fmt == "ue-adl" else rec
     if fmt == "csv":
         return read_csv(p, rate_hz=rate_hz, unit=unit or "rad", joints=joints)
     return _load_npy(p, rate_hz, unit or "rad", joints)
+
+
+def load_recording_for(path: str | os.PathLike[str], joint_names: Sequence[str]) -> Recording:
+    """Load a recording for a comparison over ``joint_names``: a UI-PRMD file with these columns where it has them
+    (by default :func:`load_recording` gives only its four arm DOFs, a reference may also need the thorax), any
+    other file, or a UI-PRMD file without one of them, as :func:`load_recording` loads it (the comparison then says
+    which joints are missing: :func:`tfs.trainer.features`)."""
+    try:
+        fmt = _detect_format(str(path))
+    except RecordingError:
+        fmt = None  # load_recording names the problem
+    if fmt == "ui-prmd":
+        try:
+            return load_ui_prmd(path, joints=list(joint_names))
+        except MissingJointsError:
+            pass
+    return load_recording(path)
 
 
 def _ue_adl_files(root: Path) -> list[Path]:

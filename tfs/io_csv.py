@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .recording import MIN_SAMPLES, Recording, RecordingError, format_ranges, to_radians
+from .recording import MIN_SAMPLES, MissingJointsError, Recording, RecordingError, format_ranges, to_radians
 
 __all__ = ["TIME_COLUMNS", "Table", "read_csv", "read_table", "write_csv"]
 
@@ -182,7 +182,7 @@ def read_csv(
         wanted = (joints,) if isinstance(joints, str) else tuple(joints)
         unknown = [n for n in wanted if n not in angle_names]
         if unknown:
-            raise RecordingError(
+            raise MissingJointsError(
                 f"{p}: no column(s) {', '.join(map(repr, unknown))}; available: {', '.join(angle_names)}"
             )
         if len(set(wanted)) != len(wanted):

@@ -40,6 +40,7 @@ __all__ = [
     "GAP_FACTOR",
     "MAX_PLAUSIBLE_RAD",
     "MIN_SAMPLES",
+    "MissingJointsError",
     "Recording",
     "RecordingError",
     "RecordingWarning",
@@ -83,6 +84,10 @@ _UNITS = ("rad", "deg")
 
 class RecordingError(ValueError):
     """A recording (array, file or dataset entry) that cannot be used; the message says where and what to do."""
+
+
+class MissingJointsError(RecordingError):
+    """Columns asked for by name that the recording or file does not have (the message lists what it has)."""
 
 
 class RecordingWarning(UserWarning):
@@ -458,12 +463,13 @@ class Recording:
         Raises
         ------
         RecordingError
-            If a name is unknown (the message lists the available names) or repeated.
+            If a name is repeated; :class:`MissingJointsError` if one is unknown (the message lists the
+            available names).
         """
         names = (joint_names,) if isinstance(joint_names, str) else tuple(joint_names)
         unknown = [n for n in names if n not in self.joint_names]
         if unknown:
-            raise RecordingError(
+            raise MissingJointsError(
                 f"{self.source}: unknown joint name(s) {', '.join(map(repr, unknown))}; "
                 f"available: {', '.join(self.joint_names)}"
             )

@@ -18,10 +18,12 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     from tfs import trainer as T
-    from tfs.datasets import load_recording
+    from tfs.datasets import load_recording_for
 
-    rec = load_recording(args.recording)
     refs = T.load_references(args.references)
+    # the joints of every reference, once each (a reference the file lacks joints for is skipped by classify)
+    names = list(dict.fromkeys(j for ref in refs for j in ref.joint_names))
+    rec = load_recording_for(args.recording, names)
     best, d = T.classify(rec, refs)
     if args.json:
         print(json.dumps({"exercise": best.name, "recognition_distance": d}))

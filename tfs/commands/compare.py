@@ -1,8 +1,11 @@
 """``tfs compare REFERENCE.json RECORDING [--json] [--plot OUT.png] [--references DIR]``: score an execution.
 
-``tfs compare --make-reference OUT.json REC1 [REC2 ...] [--incorrect REC ...] [--name NAME]`` builds a reference
-from correct demonstrations (and, optionally, incorrect executions to learn from). REFERENCE may also be a
-``tfs fit`` model file (a one-demonstration reference). Exit status 0 when scored, 1 on a clear refusal.
+``tfs compare --make-reference OUT.json REC1 [REC2 ...] [--incorrect REC ...] [--name NAME] [--joints J1,J2,...]``
+builds a reference from correct demonstrations (and, optionally, incorrect executions to learn from), over the
+recordings' default joints or the named ones (a UI-PRMD file gives any column by name: ``--joints ui-prmd``
+is the arm and the thorax, :data:`tfs.datasets.UI_PRMD_TRAINER_JOINTS`). The recording to score is loaded with
+the reference's joints. REFERENCE may also be a ``tfs fit`` model file (a one-demonstration reference). Exit
+status 0 when scored, 1 on a clear refusal.
 """
 
 from __future__ import annotations
@@ -19,6 +22,9 @@ def register(subparsers) -> None:
     p.add_argument("--make-reference", type=Path, metavar="OUT.json", help="build a reference from the recordings")
     p.add_argument("--incorrect", nargs="*", type=Path, default=[], help="incorrect executions (with --make-reference)")
     p.add_argument("--name", help="the exercise's name (with --make-reference)")
+    p.add_argument("--joints", metavar="J1,J2,...",
+                   help="joints of the reference (with --make-reference), comma-separated, or 'ui-prmd' for the "
+                        "right arm and the thorax of UI-PRMD files (default: the recordings' default joints)")
     p.add_argument("--references", type=Path, metavar="DIR", help="references to name the exercise when it is another")
     p.add_argument("--plot", type=Path, metavar="OUT.png", help="write a PNG of the execution over the reference")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -29,11 +35,15 @@ def run(args) -> int:
     import sys
 
     from tfs import trainer as T
-    from tfs.datasets import load_recording
+    from tfs.datasets import UI_PRMD_TRAINER_JOINTS, load_recording, load_recording_for
 
     if args.make_reference is not None:
-        ref = T.make_reference([load_recording(p) for p in args.paths],
-                               incorrect=[load_recording(p) for p in args.incorrect], name=args.name)
+        joints = None
+        if args.joints is not None:
+            joints = (UI_PRMD_TRAINER_JOINTS["R"] if args.joints.strip() == "ui-prmd"
+                      else [j.strip() for j in args.joints.split(",") if j.strip()])
+        ref = T.make_reference([load_recording(p, joints=joints) for p in args.paths],
+                               incorrect=[load_recording(p, joints=joints) for p in args.incorrect], name=args.name)
         T.save_reference(ref, args.make_reference)
         print(f"wrote {args.make_reference}: reference {ref.name!r} from {ref.n_demos} demonstration(s), "
               f"{ref.n_segments} segment(s), joints {', '.join(ref.joint_names)}")
@@ -41,8 +51,12 @@ def run(args) -> int:
     if len(args.paths) != 2:
         print("tfs compare: give REFERENCE.json RECORDING (or --make-reference OUT.json REC ...)", file=sys.stderr)
         return 2
+    if args.joints is not None:
+        print("tfs compare: --joints applies with --make-reference; a reference scores its own joints",
+              file=sys.stderr)
+        return 2
     ref = T.load_reference(args.paths[0])
-    rec = load_recording(args.paths[1])
+    rec = load_recording_for(args.paths[1], ref.joint_names)
     refs = T.load_references(args.references) if args.references is not None else ()
     result = T.compare(ref, rec, references=refs)
     if args.plot is not None:
