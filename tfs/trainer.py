@@ -51,23 +51,31 @@ the spread. Two deviations:
 to their own mean before averaging (3 rounds): the same out-and-back exercise started from the other end (UI-PRMD
 m09: s01 starts at the external end, s02-s05 at the internal end) is then one mode.
 
-Measured with the cyclic alignment and the design above (``bench/trainer.py``, m07 m08 m09 m10): learned
-deviation s 0.908 0.936 0.8996 0.911, the 0-100 score 0.920 0.937 0.896 0.907, unsupervised D 0.80 0.82 0.79 0.68;
-recognition 0.964 (UI-PRMD), 0.903 (UE-ADL). Without the alignment m09's learned AUC is 0.61; with alignment but
-the signed z only 0.91 0.91 0.91 0.83 (m10's incorrect executions deviate both ways: over- and under-elevation,
-plane too frontal or too sagittal). l2 = 3 and :data:`HEADING_FLOOR` were chosen on these same pooled
-leave-one-subject-out numbers (l2 = 1 gives m09 0.895 for the score, 10 gives 0.883; l2 picked per fold by an inner
-leave-one-subject-out loop over the four training subjects gives 0.880), so m09's 0.8996 is, if anything,
-optimistic (below the 0.9 aimed at either way). Within each held-out subject m09 separates at 0.90-1.00; the
-pooled AUC is limited by offsets between subjects (all of s05's correct repetitions score above the boundary
-learned from the others: its shoulder flexion and rotation range differ by 2-5 spreads), which a learner trained
-on four subjects does not see. Tried without
-gain: an ensemble over l2, a nearest-correct-demonstration distance as a feature, robust (MAD) spreads, scoring
-each training subject against a reference without it, a tie-free score mapping. Older measurements, before both:
+**Joints.** A UI-PRMD shoulder exercise is done wrong with the trunk as much as with the arm (leaning or
+twisting to reach the range), so its references are over the four arm DOFs and the thorax
+(:data:`tfs.datasets.UI_PRMD_TRAINER_JOINTS`; ``tfs compare --make-reference ... --joints ui-prmd``).
 
-Measured on UI-PRMD Vicon m07-m10, leave-one-subject-out (ROC AUC correct vs incorrect, m07 m08 m09 m10).
-The first three rows are ``bench/trainer.py`` with this code; the others are exploratory variants on the same
-features (without the spread floors), kept for the record of what was tried:
+Measured (``bench/trainer.py``, UI-PRMD Vicon, leave-one-subject-out, ROC AUC correct vs incorrect, m07 m08 m09
+m10), arm and thorax: the 0-100 score 0.934 0.956 0.917 0.963, learned deviation s 0.936 0.954 0.921 0.960,
+unsupervised D 0.92 0.91 0.87 0.83, trajectory baseline on the same joints 0.93 0.93 0.79 0.92; recognition 0.964
+(UI-PRMD), 0.903 (UE-ADL, arm only). The arm alone on the same frames: score 0.929 0.937 0.896 0.906, baseline
+0.91 0.83 0.76 0.83, recognition 0.952. The thorax was one of five joint sets tried (arm; arm + thorax, + right
+clavicle, + pelvis, + thorax and clavicle); choosing the set inside each fold by an inner leave-one-subject-out
+loop over the four training subjects (one set for all four exercises) gives 0.930 0.928 0.919 0.984, and every
+inner loop ranks the arm alone last or second to last. With the thorax l2 = 1, 3, 10 give m09 0.916 0.917 0.908.
+Without the cyclic alignment m09's learned AUC is 0.61; with alignment but the signed z only (arm) 0.91 0.91 0.91
+0.83 (m10's incorrect executions deviate both ways: over- and under-elevation, plane too frontal or too
+sagittal). l2 = 3 and :data:`HEADING_FLOOR` were chosen on the pooled arm-only numbers. With the arm alone m09 is
+limited by offsets between subjects (all of s05's correct repetitions score above the boundary learned from the
+others: its shoulder flexion and rotation range differ by 2-5 spreads); within each held-out subject it separates
+at 0.90-1.00. Tried on the arm alone without gain: an ensemble over l2, a nearest-correct-demonstration distance
+as a feature, robust (MAD) spreads, scoring each training subject against a reference without it, a tie-free
+score mapping, fewer shape coordinates (the 2-12 leading eigenmodes of the Gram matrix).
+
+Older measurements (arm only, before the cyclic alignment and the sign-free terms), on UI-PRMD Vicon m07-m10,
+leave-one-subject-out (ROC AUC correct vs incorrect, m07 m08 m09 m10). The first three rows were
+``bench/trainer.py`` then; the others are exploratory variants on the same features (without the spread floors),
+kept for the record of what was tried:
 
 ===================================================================  =====  =====  =====  =====
 deviation                                                             m07    m08    m09    m10
@@ -81,10 +89,9 @@ per-group nearest-reference distances + learned non-negative weights   0.73   0.
 signed deviation from the nearest reference + learned direction        0.85   0.78   0.54   0.85
 ===================================================================  =====  =====  =====  =====
 
-m09 (internal-external rotation) fails in weight space: its correct executions are not one mode (subject s01
-rotates from +10 to -114 deg, the others from about -70 to +15 deg: the shoulder Euler angles are near gimbal lock
-at 90 deg abduction), so a mean reference and one learned direction cannot describe them; the nearest-reference
-baseline copes better there. See ``bench/trainer.py`` for the numbers of the current code.
+m09 (internal-external rotation) failed there because its correct executions were not one mode (subject s01
+rotates from +10 to -114 deg, the others from about -70 to +15 deg): the same cycle started from the other end,
+which the cyclic alignment now compares in its best shift.
 
 Recognition (:func:`classify`): the reference with the smallest :func:`recognition_distance` (RMS z of shape, start
 posture and heading, the unit vector of each segment's goal displacement; amplitude and timing left out) among
