@@ -28,16 +28,23 @@ def _view_axes(robot: Robot) -> tuple[tuple[int, int], tuple[int, int], str, str
 
 
 def plot_postures(robot: Robot, postures: dict[str, list[tuple[float, np.ndarray]]], path: str | Path, *,
-                  title: str = "") -> Path:
+                  title: str = "", column_titles: list[str] | None = None) -> Path:
     """Draw key postures, one column per time, one colour per run (e.g. ``{"no push": [...], "push": [...]}``).
 
-    ``postures[label]`` is a list of ``(t_s, q)``; every run must list the same times.
+    ``postures[label]`` is a list of ``(t_s, q)``; every run lists as many, column by column (the same times, or
+    the same phases of runs of different durations: name them with ``column_titles``; default ``t = <the first
+    run's time>``).
     """
     from tfs.plotting import pyplot, save_figure
 
     plt = pyplot()
     labels = list(postures)
     times = [t for t, _ in postures[labels[0]]]
+    if any(len(postures[label]) != len(times) for label in labels):
+        raise ValueError(f"every run must list {len(times)} postures, got "
+                         f"{ {label: len(postures[label]) for label in labels} }")
+    if column_titles is not None and len(column_titles) != len(times):
+        raise ValueError(f"column_titles has {len(column_titles)} titles for {len(times)} columns")
     front, side, front_label, side_label = _view_axes(robot)
     parents = robot.model.parents
     colors = ["k", "r", "b", "g"]
@@ -46,7 +53,7 @@ def plot_postures(robot: Robot, postures: dict[str, list[tuple[float, np.ndarray
         for row, (h, v) in enumerate((front, side)):
             ax = axes[row, col]
             for li, label in enumerate(labels):
-                q = dict(postures[label])[t]
+                q = postures[label][col][1]
                 P = joint_positions(robot, q)
                 for j in range(2, robot.model.njoints):
                     p = parents[j]
@@ -55,7 +62,7 @@ def plot_postures(robot: Robot, postures: dict[str, list[tuple[float, np.ndarray
             ax.set_aspect("equal")
             ax.tick_params(labelsize=6)
             if row == 0:
-                ax.set_title(f"t = {t:.1f} s", fontsize=9)
+                ax.set_title(column_titles[col] if column_titles else f"t = {t:.1f} s", fontsize=9)
             ax.set_xlabel(front_label if row == 0 else side_label, fontsize=7)
     axes[0, 0].legend(fontsize=7, loc="lower left")
     fig.suptitle(title or f"{robot.name}: key postures (front and side views)", fontsize=10)

@@ -15,10 +15,11 @@ EXPECTED_SECTIONS = [
     "Figure 2: fit of a real elbow reach",
     "Stability claims (proofs/)",
     "The humanoid: computed-torque control at 420 Hz, and the push (Figure 6)",
+    "The Virtual Trainer: a patient's execution scored, and the corrected demonstration",
     "What this run used",
 ]
 EXPECTED_FIGURES = ["figure1.png", "figure2.png", "figure3.png", "figure5.png", "figure6.png", "torques.png",
-                    "postures.png"]
+                    "postures.png", "trainer_comparison.png", "trainer_postures.png", "trainer_angles.png"]
 
 
 class _Images(html.parser.HTMLParser):
@@ -55,7 +56,7 @@ def test_html_is_self_contained_with_every_image(quick_report):
     _, html_path, _ = quick_report
     parser = _Images()
     parser.feed(html_path.read_text())
-    assert parser.h2 == EXPECTED_SECTIONS
+    assert [h.replace("&#x27;", "'") for h in parser.h2] == EXPECTED_SECTIONS
     assert len(parser.srcs) == len(EXPECTED_FIGURES)
     for src in parser.srcs:
         assert src.startswith("data:image/png;base64,")
@@ -78,6 +79,7 @@ def test_report_states_the_numbers_of_the_run(quick_report):
     assert "T2.signed_weights_mixture_stable | REFUTED" in md  # the counterexample to the robustness claim
     assert re.search(r"back within 1 deg of the unperturbed run [0-9.]+ s after release", md)
     assert "sha256" in md and "version casadi" in md
+    assert re.search(r"Score [0-9]+ / 100", md) and "right shoulder flexion moves" in md
     assert (out / "model.json").is_file()
 
 

@@ -694,6 +694,10 @@ BUNDLED: dict[str, str] = {
     "the elbow extends by about 65 deg",
     "m07_s01_e01_angles.txt.gz": "UI-PRMD Vicon m07 (standing shoulder abduction), subject s01, episode 1, correct",
     "m07_s01_e01_angles_inc.txt.gz": "UI-PRMD Vicon m07, subject s01, episode 1, incorrect execution",
+    "m08_s01_e01_angles.txt.gz": "UI-PRMD Vicon m08 (standing shoulder extension), subject s01, episode 1, correct: "
+    "the Virtual Trainer's therapist in the demo report",
+    "m08_s01_e01_angles_inc.txt.gz": "UI-PRMD Vicon m08, subject s01, episode 1, incorrect execution: the demo "
+    "report's patient",
 }
 """Recordings bundled in ``tfs/data/`` (unmodified copies; see ``tfs/data/README.md``), name -> description."""
 

@@ -333,7 +333,7 @@ def run_demo(out_dir: str | Path, *, settings: DemoSettings = DemoSettings(), fo
                    "segments (Ijspeert, Nakanishi & Schaal 2001), its stability claims are checked, and it is "
                    f"performed by a computed-torque humanoid at {settings.rate_hz:g} Hz without and with a push.")
         model = stage_model(report, figdir, rec, params, out_dir=out)
-    return _finish(report, out, settings, params, model, path, t_start, log, figure2=True)
+    return _finish(report, out, settings, params, model, path, t_start, log, figure2=True, trainer=True)
 
 
 def run_report(model_path: str | Path | None, out_dir: str | Path, *, settings: DemoSettings = DemoSettings(),
@@ -371,8 +371,9 @@ def run_report(model_path: str | Path | None, out_dir: str | Path, *, settings: 
 
 
 def _finish(report: Report, out: Path, settings: DemoSettings, params: TFSParams, model, path, t_start: float, log,
-            *, figure2: bool) -> tuple[Path, list]:
-    """The stages every report shares (paper figures, claims, humanoid), provenance, and the files."""
+            *, figure2: bool, trainer: bool = False) -> tuple[Path, list]:
+    """The stages every report shares (paper figures, claims, humanoid), the demo's Virtual Trainer
+    (``trainer``), provenance, and the files."""
     figdir = out / "figures"
     stage_paper_figures(report, figdir, params)
     if figure2:
@@ -380,6 +381,10 @@ def _finish(report: Report, out: Path, settings: DemoSettings, params: TFSParams
     stage_proofs(report, params, model)
     if model is not None:
         stage_robot(report, figdir, model, settings)
+    if trainer:
+        from .demo_trainer import stage_trainer
+
+        stage_trainer(report, figdir, settings)
     _provenance(report, settings, params, path, time.perf_counter() - t_start)
     html_path, _ = report.write(out)
     log(f"report: {html_path}")
