@@ -14,6 +14,9 @@ the thorax); ``arm_only`` repeats the AUCs and the recognition with the four arm
 - ``auc_weight_space_unsupervised[mXX]``: the same for the unsupervised deviation D (correct demos only);
 - ``auc_trajectory_baseline[mXX]``: joint-angle RMSE to the nearest correct execution of the other subjects after
   time normalisation (:func:`tfs.trainer.trajectory_rmse`);
+- ``auc_trajectory_learned[mXX]``: the learned baseline in trajectory space (:func:`learned_trajectory_scorer`):
+  the trainer's learner on sampled joint angles instead of weights (same cuts, alignment, z-scoring, l2), so the
+  two differ only in the representation;
 - ``rejected[mXX]``: executions refused with a message (too short for the reference's segments), not scored;
 - ``recognition_accuracy_ui_prmd``: nearest of the four exercise references (other subjects' correct executions) by
   :func:`tfs.trainer.recognition_distance`, over all held-out executions (correct and incorrect);
@@ -64,19 +67,61 @@ def moves(r) -> bool:
     return float(np.ptp(r.angles_rad)) > 0
 
 
+TRAJECTORY_SAMPLES = 21
+"""Samples per segment and DOF of the learned trajectory-space baseline (about the 20 weights of weight space)."""
+
+
+def _trajectory_vector(f: T.Features) -> np.ndarray:
+    """Angles on normalised time per segment (TRAJECTORY_SAMPLES each) [rad], then log durations."""
+    k = np.linspace(0, f.trajectory.shape[1] - 1, TRAJECTORY_SAMPLES).round().astype(int)
+    return np.concatenate([f.trajectory[:, k, :].ravel(), np.log(f.duration_s)])
+
+
+def learned_trajectory_scorer(ref: T.Reference, correct, incorrect):
+    """The learned baseline in trajectory space: the trainer's learner (same cuts, cyclic alignment, z-scores
+    against the correct demonstrations, sign-free RMS z per segment and DOF, logistic regression with the same
+    l2) on the sampled joint angles instead of the primitives' weights. Returns f -> deviation."""
+    K, D = ref.n_segments, len(ref.joint_names)
+    n_angles = K * TRAJECTORY_SAMPLES * D
+
+    def feats(recs):
+        out = []
+        for r in recs:
+            try:
+                out.append(_trajectory_vector(ref.align(T.features(r, K, joint_names=ref.joint_names))))
+            except T.TrainerError:
+                continue
+        return np.array(out)
+
+    Vc, Vi = feats(correct), feats(incorrect)
+    floor = np.concatenate([np.full(n_angles, T.SPREAD_FLOORS["start"]), np.full(K, T.SPREAD_FLOORS["timing"])])
+    mean, spread = Vc.mean(axis=0), np.maximum(Vc.std(axis=0), floor)
+
+    def design(v):
+        z = (v - mean) / spread
+        rms = np.sqrt(np.mean(z[:n_angles].reshape(K, TRAJECTORY_SAMPLES, D) ** 2, axis=1)).ravel()
+        return np.concatenate([z, rms])
+
+    X = np.array([design(v) for v in np.vstack([Vc, Vi])])
+    y = np.concatenate([np.zeros(len(Vc)), np.ones(len(Vi))])
+    w, _ = T._logistic(X, y, ref.settings.l2)
+    return lambda f: float(design(_trajectory_vector(f)) @ w)
+
+
 def ui_prmd(recs, joints) -> dict:
     out = {"auc_weight_space": {}, "auc_weight_space_calibrated": {}, "auc_score": {}, "auc_weight_space_unsupervised": {}, "auc_trajectory_baseline": {},
-           "rejected": {}, "n_scored": {}}
+           "auc_trajectory_learned": {}, "rejected": {}, "n_scored": {}}
     subjects = sorted({r.info.subject for r in recs})
     recog_ok = recog_n = 0
     for m in MOVEMENTS:
-        learned, calibrated, score, unsup, base, cor, rejected = [], [], [], [], [], [], []
+        learned, calibrated, score, unsup, base, tlearned, cor, rejected = [], [], [], [], [], [], [], []
         for s in subjects:
             train = [r for r in recs if r.info.movement == m and r.info.subject != s]
             test = [r for r in recs if r.info.movement == m and r.info.subject == s]
             tc = [r for r in train if r.info.correct and moves(r)]
             ti = [r for r in train if not r.info.correct and moves(r)]
             ref = T.make_reference(tc, incorrect=ti, name=m, joint_names=joints)
+            trajectory_deviation = learned_trajectory_scorer(ref, tc, ti)
             for r in test:
                 try:
                     f = ref.align(T.features(r, ref.n_segments, joint_names=ref.joint_names))
@@ -88,11 +133,12 @@ def ui_prmd(recs, joints) -> dict:
                 score.append(-T.score_features(ref, f)[0])  # higher = worse, as the deviations
                 unsup.append(T.unsupervised_deviation(ref, f))
                 base.append(T.trajectory_rmse(r.select(joints), tc))
+                tlearned.append(trajectory_deviation(f))
                 cor.append(r.info.correct)
         cor = np.array(cor)
         for key, v in (("auc_weight_space", learned), ("auc_weight_space_calibrated", calibrated),
                        ("auc_score", score), ("auc_weight_space_unsupervised", unsup),
-                       ("auc_trajectory_baseline", base)):
+                       ("auc_trajectory_baseline", base), ("auc_trajectory_learned", tlearned)):
             v = np.array(v)
             out[key][m] = round(auc(v[~cor], v[cor]), 4)  # 4 places: 0.8996 must not print as 0.9
         out["rejected"][m] = rejected
@@ -156,7 +202,8 @@ def main(argv=None) -> int:
     recs = load_prmd(args.data)
     out = {"joints": list(JOINTS), **ui_prmd(recs, JOINTS)}
     arm = ui_prmd(recs, ARM_DOFS_RIGHT)
-    out["arm_only"] = {k: arm[k] for k in ("auc_weight_space", "auc_score", "auc_trajectory_baseline",
+    out["arm_only"] = {k: arm[k] for k in ("auc_weight_space", "auc_score", "auc_weight_space_unsupervised",
+                                           "auc_trajectory_baseline", "auc_trajectory_learned",
                                            "recognition_accuracy_ui_prmd")}
     out.update(ue_adl(args.data))
     out["wall_s"] = round(time.perf_counter() - t0, 1)

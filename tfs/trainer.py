@@ -57,9 +57,15 @@ twisting to reach the range), so its references are over the four arm DOFs and t
 
 Measured (``bench/trainer.py``, UI-PRMD Vicon, leave-one-subject-out, ROC AUC correct vs incorrect, m07 m08 m09
 m10), arm and thorax: the 0-100 score 0.934 0.956 0.917 0.963, learned deviation s 0.936 0.954 0.921 0.960,
-unsupervised D 0.92 0.91 0.87 0.83, trajectory baseline on the same joints 0.93 0.93 0.79 0.92; recognition 0.964
-(UI-PRMD), 0.903 (UE-ADL, arm only). The arm alone on the same frames: score 0.929 0.937 0.896 0.906, baseline
-0.91 0.83 0.76 0.83, recognition 0.952. The thorax was one of five joint sets tried (arm; arm + thorax, + right
+unsupervised D 0.92 0.91 0.87 0.83, trajectory baseline on the same joints 0.93 0.93 0.79 0.92, the same learner
+on sampled joint angles instead of weights (``bench/trainer.py``'s learned trajectory baseline: same cuts,
+alignment, z-scoring and l2) 0.87 0.90 0.93 0.88; recognition 0.964 (UI-PRMD), 0.903 (UE-ADL, arm only). The arm
+alone on the same frames: score 0.929 0.937 0.896 0.906, learned s 0.915 0.937 0.900 0.899, unsupervised D 0.80
+0.82 0.79 0.67, baseline 0.91 0.83 0.76 0.83, learned trajectory baseline 0.86 0.89 0.78 0.79, recognition 0.952.
+The paper's conjecture that weight space compares movements better than joint space holds for a learned score
+(weights beat sampled angles with the same learner in 7 of these 8 comparisons, m09 with the thorax the
+exception) but not for an unsupervised distance (the nearest-reference joint-angle RMSE beats D in 3 of 4
+exercises with either joint set; D wins on m09). The thorax was one of five joint sets tried (arm; arm + thorax, + right
 clavicle, + pelvis, + thorax and clavicle); choosing the set inside each fold by an inner leave-one-subject-out
 loop over the four training subjects (one set for all four exercises) gives 0.930 0.928 0.919 0.984, and every
 inner loop ranks the arm alone last or second to last. With the thorax l2 = 1, 3, 10 give m09 0.916 0.917 0.908.
