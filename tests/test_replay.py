@@ -51,23 +51,31 @@ def _random_model(seed: int, n_dofs: int, n_segments: int, max_pieces: int) -> M
 @given(seed=st.integers(0, 2**31 - 1), n_dofs=st.integers(1, 3), n_segments=st.integers(1, 3),
        max_pieces=st.integers(1, 3), policy=st.sampled_from(["timed", "triggered"]))
 @example(seed=0, n_dofs=2, n_segments=2, max_pieces=2, policy="timed")
+@example(seed=35789, n_dofs=1, n_segments=3, max_pieces=3, policy="triggered")
 def test_theta_and_theta_dot_continuous_at_every_switch(seed, n_dofs, n_segments, max_pieces, policy):
     m = _random_model(seed, n_dofs, n_segments, max_pieces)
     plan = replay(m, policy=policy, rate_hz=100.0, duration_s=m.duration_s if policy == "timed" else None)
     assert np.all(np.isfinite(plan.theta)) and np.all(np.isfinite(plan.theta_dot))
     h = 1.0 / 100.0
+    # theta'' right after a switch is the new piece's field, stiff: it can peak between two 100 Hz samples (seed
+    # 35789: 17.6 and 7.0 rad/s^2 at the samples, above 57 in between), so its range over a period is taken from
+    # the same plan replayed 8x finer
+    # the same plan 8x finer (the triggered policy's switch instants depend on the rate: matched by their order)
+    fine = replay(m, policy=policy, rate_hz=800.0, duration_s=m.duration_s if policy == "timed" else None)
     for d, sw in enumerate(plan.switch_times_s):
-        for t in sw:
+        assert len(fine.switch_times_s[d]) == len(sw)
+        for t, t_fine in zip(sw, fine.switch_times_s[d]):
             k = int(round(t / h))
             if not 0 < k < plan.time_s.size - 1:
                 continue
+            inside = (fine.time_s >= t_fine - 2 * h) & (fine.time_s <= t_fine + 2 * h)
+            acc = max(np.max(np.abs(plan.theta_ddot[k - 1:k + 2, d])), np.max(np.abs(fine.theta_ddot[inside, d])))
             # across a switch, theta changes by at most what theta' allows over one period either side
-            bound = h * (2 * np.max(np.abs(plan.theta_dot[k - 1:k + 2, d])) + 1e-9) + 0.5 * h * h * np.max(
-                np.abs(plan.theta_ddot[k - 1:k + 2, d]))
+            bound = h * (2 * np.max(np.abs(plan.theta_dot[k - 1:k + 2, d])) + 1e-9) + 0.5 * h * h * acc
             assert abs(plan.theta[k + 1, d] - plan.theta[k, d]) <= bound + 1e-12
-            # theta' across the switch changes by at most theta'' allows
+            # theta' across the switch changes by at most what theta'' allows (a jump of theta' would not)
             dv = abs(plan.theta_dot[k + 1, d] - plan.theta_dot[k, d])
-            assert dv <= h * np.max(np.abs(plan.theta_ddot[k:k + 2, d])) * 2 + 1e-9
+            assert dv <= h * acc * 2 + 1e-9
 
 
 @given(seed=st.integers(0, 2**31 - 1))
