@@ -188,7 +188,7 @@ def test_ui_prmd_dropouts_trimmed_or_refused(tmp_path):
     p = _ui_prmd_file(tmp_path / "a" / "m10_s01_e01_angles.txt.gz", data)
     with pytest.warns(RecordingWarning, match=r"cut 7 leading and 0 trailing dropout frame"):
         rec = load_ui_prmd(p)
-    assert rec.n_samples == 53 and rec.time_s[0] == pytest.approx(0.07)
+    assert rec.n_samples == 53 and rec.time_s[0] * rec.rate_hz == pytest.approx(7)  # first kept frame
     data[30:33, [84, 85, 86, 90]] = 0.0
     p = _ui_prmd_file(tmp_path / "b" / "m10_s01_e01_angles.txt.gz", data)
     with pytest.raises(RecordingError, match=r"exactly 0 \(a tracking dropout\) in interior frames 30-32"):
@@ -296,7 +296,7 @@ def test_real_arm_columns_have_no_euler_wrap_but_dropouts_are_cut(shared_data):
     with pytest.warns(RecordingWarning, match="cut 48 leading and 0 trailing dropout frame"):
         arm = load_ui_prmd(p)
     speed = np.abs(np.diff(arm.angles_deg, axis=0)) * arm.rate_hz
-    assert arm.time_s[0] == pytest.approx(0.48) and speed.max() < 1000.0
+    assert arm.time_s[0] * arm.rate_hz == pytest.approx(48) and speed.max() < 1000.0  # frame 48 first
 
 
 def test_real_thorax_dropouts_are_cut(shared_data):
@@ -318,7 +318,8 @@ def test_real_thorax_dropouts_are_cut(shared_data):
     p = shared_data / "ui-prmd" / "Segmented Movements" / "Vicon" / "Angles" / "m07_s03_e01_angles.txt.gz"
     assert (np.loadtxt(p, delimiter=",")[:9, 21:24] == 0).all()
     with pytest.warns(RecordingWarning, match="cut 9 leading"):
-        assert load_ui_prmd(p, joints=UI_PRMD_TRAINER_JOINTS["R"]).time_s[0] == pytest.approx(0.09)
+        rec = load_ui_prmd(p, joints=UI_PRMD_TRAINER_JOINTS["R"])
+    assert rec.time_s[0] * rec.rate_hz == pytest.approx(9)  # frame 9 is the first kept
 
 
 def test_real_branch_flip_is_reported_after_unwrap(shared_data):

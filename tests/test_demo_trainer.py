@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tfs.demo import DEMO_KD, DEMO_KP
-from tfs.demo_trainer import run_trainer_demo
+from tfs.demo_trainer import SETTLE_S, run_trainer_demo
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +52,9 @@ def test_the_corrected_demonstration_starts_where_the_patient_starts_and_moves_a
     # the humanoid performs it (computed torque at 420 Hz) within a degree, the patient's replay too
     assert np.rad2deg(np.abs(run.tracking_error).max()) < 1.0
     assert np.rad2deg(np.sqrt(np.mean(demo.patient_run.tracking_error ** 2))) < 1.0
-    assert demo.patient_run.duration_s == pytest.approx(demo.patient.duration_s + 0.5, abs=0.01)
+    # the replay covers every recorded sample, then holds: control periods, not seconds
+    periods = demo.patient_run.time_s.size
+    assert periods == pytest.approx((demo.patient.duration_s + SETTLE_S) * demo.patient_run.rate_hz, abs=5)
     np.testing.assert_allclose(demo.patient_run.q_real[0], patient[0], atol=1e-9)
 
 

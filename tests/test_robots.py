@@ -281,8 +281,9 @@ def test_saturation_is_reported(human, arm):
     rep = res.saturation
     assert rep.any_saturated and rep.saturated_joints[0] == "right_shoulder_Z"
     i = human.joint_index("right_shoulder_Z")
-    # saturated for a sizeable part of the simulated reach, and never longer than the simulation
-    assert rep.peak_abs_tau_nm[i] > 5.0 and 0.1 < rep.saturated_time_s[i] <= sim_s
+    # saturated for a sizeable part of the simulated reach (over 1/15 of its control periods), never longer
+    saturated_fraction = rep.saturated_time_s[i] / res.duration_s  # simulated over simulated time
+    assert rep.peak_abs_tau_nm[i] > 5.0 and 0.1 / sim_s < saturated_fraction <= 1.0
     assert np.max(np.abs(res.tau[:, 0])) <= 5.0 + 1e-12
     assert np.degrees(np.sqrt(np.mean(res.tracking_error**2))) > 1.0  # the weak arm cannot follow
     unlimited = simulate(human, jm, TimeIndexedPlanner(theta, theta_d, theta_dd), duration_s=sim_s, q0=q0)
