@@ -67,6 +67,24 @@ def moves(r) -> bool:
     return float(np.ptp(r.angles_rad)) > 0
 
 
+_FEATURES: dict = {}
+
+
+def cached_features(r, n_segments: int, joints) -> T.Features:
+    """:func:`tfs.trainer.features` once per recording, segment count and joints (a recording is scored in one
+    fold and trains the learned trajectory baseline in the four others); a refusal is kept and raised again."""
+    key = (id(r), n_segments, tuple(joints))
+    if key not in _FEATURES:
+        try:
+            _FEATURES[key] = T.features(r, n_segments, joint_names=joints)
+        except T.TrainerError as exc:
+            _FEATURES[key] = exc
+    got = _FEATURES[key]
+    if isinstance(got, T.TrainerError):
+        raise got
+    return got
+
+
 TRAJECTORY_SAMPLES = 21
 """Samples per segment and DOF of the learned trajectory-space baseline (about the 20 weights of weight space)."""
 
@@ -88,7 +106,7 @@ def learned_trajectory_scorer(ref: T.Reference, correct, incorrect):
         out = []
         for r in recs:
             try:
-                out.append(_trajectory_vector(ref.align(T.features(r, K, joint_names=ref.joint_names))))
+                out.append(_trajectory_vector(ref.align(cached_features(r, K, ref.joint_names))))
             except T.TrainerError:
                 continue
         return np.array(out)
@@ -124,7 +142,7 @@ def ui_prmd(recs, joints) -> dict:
             trajectory_deviation = learned_trajectory_scorer(ref, tc, ti)
             for r in test:
                 try:
-                    f = ref.align(T.features(r, ref.n_segments, joint_names=ref.joint_names))
+                    f = ref.align(cached_features(r, ref.n_segments, ref.joint_names))
                 except T.TrainerError as exc:
                     rejected.append(f"{Path(r.source).name}: {str(exc).split(': ', 1)[-1][:80]}")
                     continue

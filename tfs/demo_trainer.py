@@ -53,17 +53,6 @@ class TrainerDemo:
     patient_run: object
 
 
-def _spline_reference(angles_rad: np.ndarray, rate_hz: float, control_hz: float):
-    """The recorded angles as a twice-differentiable reference at the control rate (not-a-knot cubic spline: an
-    episode may start while the arm still moves, so the end velocities are the data's, not 0)."""
-    from scipy.interpolate import CubicSpline
-
-    t = np.arange(angles_rad.shape[0]) / rate_hz
-    spline = CubicSpline(t, angles_rad, axis=0)
-    tk = np.arange(0.0, t[-1], 1.0 / control_hz)
-    return spline(tk), spline(tk, 1), spline(tk, 2)
-
-
 def run_trainer_demo(*, robot_name: str = "human", rate_hz: float = 420.0, **control) -> TrainerDemo:
     """Score the bundled patient against the bundled therapist and run both on the humanoid.
 
@@ -91,8 +80,11 @@ def run_trainer_demo(*, robot_name: str = "human", rate_hz: float = 420.0, **con
     jm = load_joint_map(robot).select(arm)
     demo_run = simulate(robot, jm, TFSPlanner(corrected, rate_hz=rate_hz), duration_s=corrected.duration_s + SETTLE_S,
                         rate_hz=rate_hz, q0=jm.to_q(corrected.start, robot.neutral()), **control)
-    theta, theta_d, theta_dd = _spline_reference(patient.select(arm).angles_rad, patient.rate_hz, rate_hz)
-    patient_run = simulate(robot, jm, TimeIndexedPlanner(theta, theta_d, theta_dd, rate_hz=rate_hz),
+    # the recorded angles at the control rate (not-a-knot cubic spline: the episode may start while the arm moves,
+    # so the start velocity is the data's, and the robot starts with it)
+    theta = patient.select(arm).resample(rate_hz).angles_rad
+    theta_d = np.gradient(theta, 1.0 / rate_hz, axis=0)
+    patient_run = simulate(robot, jm, TimeIndexedPlanner(theta, theta_d, rate_hz=rate_hz),
                            duration_s=theta.shape[0] / rate_hz + SETTLE_S, rate_hz=rate_hz,
                            q0=jm.to_q(theta[0], robot.neutral()), qd0=jm.rate_to_v(theta_d[0]), **control)
     return TrainerDemo(therapist=therapist, patient=patient, reference=reference, comparison=comparison, model=model,
@@ -100,14 +92,13 @@ def run_trainer_demo(*, robot_name: str = "human", rate_hz: float = 420.0, **con
 
 
 def _phases(run, duration_s: float) -> list[int]:
-    """Control periods of the start, the apex (the trainer's cut between the way out and back) and the end."""
+    """Control periods of the start, the apex (the trainer's cut between the way out and back, at the deepest
+    minimum of the realised joint speed) and the end of the movement (``duration_s``, before the hold)."""
     from . import trainer as T
-    from .recording import Recording
 
-    n = min(int(round(duration_s * run.rate_hz)), run.q_real.shape[0])
-    rec = Recording.from_array(run.q_real[:n], joint_names=run.dofs, rate_hz=run.rate_hz)
-    cuts = T.features(rec, 2).cuts_s
-    return [int(round(c * run.rate_hz)) for c in cuts]
+    n = min(int(round(duration_s * run.rate_hz)), run.qd_real.shape[0])
+    return T.speed_minima_cuts(run.qd_real[:n], 2, run.rate_hz, min_segment_s=T.DEFAULT_TRAINER.min_segment_s,
+                               where="humanoid run").tolist()
 
 
 def plot_trainer_angles(demo: TrainerDemo, path: str | Path) -> Path:
