@@ -80,7 +80,7 @@ import numpy as np
 
 from . import __version__
 from .learning import DEFAULT_RELATIVE_RIDGE, DEFAULT_SUBSTEP_RATE_HZ, fit_constrained, primitive_regressors, savgol_velocity
-from .params import PAPER, ParameterError, TFSParams
+from .params import PAPER, ParameterError, TFSParams, settings_kwargs
 from .recording import RecordingWarning, format_ranges
 from .segmentation import DEFAULT_SEGMENTATION, SegmentationSettings, segment
 
@@ -225,12 +225,7 @@ class FitSettings:
 
     @classmethod
     def from_dict(cls, data: dict) -> "FitSettings":
-        if not isinstance(data, dict):
-            raise ModelError(f"fit settings must be a JSON object, got {type(data).__name__}")
-        unknown = sorted(set(data) - set(cls.__dataclass_fields__))
-        if unknown:
-            raise ModelError(f"unknown fit setting(s) {unknown}; known: {sorted(cls.__dataclass_fields__)}")
-        d = dict(data)
+        d = settings_kwargs(cls, data, what="fit setting", error=ModelError)
         if "segmentation" in d:
             d["segmentation"] = SegmentationSettings.from_dict(d["segmentation"])
         return cls(**d)

@@ -104,13 +104,19 @@ class TFSParams:
 
     @classmethod
     def from_dict(cls, data: dict) -> "TFSParams":
-        if not isinstance(data, dict):
-            raise ParameterError(f"TFS parameters must be a JSON object, got {type(data).__name__}")
-        known = set(cls.__dataclass_fields__)
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ParameterError(f"unknown TFS parameter(s) {unknown}; known: {sorted(known)}")
-        return cls(**data)
+        return cls(**settings_kwargs(cls, data, what="TFS parameter", error=ParameterError))
+
+
+def settings_kwargs(cls, data, *, what: str, error: type[Exception]) -> dict:
+    """The keyword arguments of the settings dataclass ``cls`` read from a JSON object ``data``, or ``error``
+    naming ``what`` (e.g. ``'fit setting'``) when it is not an object or has keys ``cls`` does not know."""
+    if not isinstance(data, dict):
+        raise error(f"{what}s must be a JSON object, got {type(data).__name__}")
+    known = set(cls.__dataclass_fields__)
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise error(f"unknown {what}(s) {unknown}; known: {sorted(known)}")
+    return dict(data)
 
 
 def validate_rate_hz(rate_hz, *, error: type[Exception] = ValueError, name: str = "rate_hz") -> float:

@@ -42,6 +42,7 @@ import numpy as np
 from scipy.signal import find_peaks
 
 from .learning import savgol_velocity
+from .params import settings_kwargs
 
 __all__ = [
     "SegmentationError",
@@ -118,13 +119,7 @@ class SegmentationSettings:
 
     @classmethod
     def from_dict(cls, data: dict) -> "SegmentationSettings":
-        if not isinstance(data, dict):
-            raise SegmentationError(f"segmentation settings must be a JSON object, got {type(data).__name__}")
-        unknown = sorted(set(data) - set(cls.__dataclass_fields__))
-        if unknown:
-            raise SegmentationError(f"unknown segmentation setting(s) {unknown}; known: "
-                                    f"{sorted(cls.__dataclass_fields__)}")
-        return cls(**data)
+        return cls(**settings_kwargs(cls, data, what="segmentation setting", error=SegmentationError))
 
 
 DEFAULT_SEGMENTATION = SegmentationSettings()

@@ -120,7 +120,7 @@ from scipy.signal import find_peaks
 
 from . import __version__
 from .learning import null_space_basis, primitive_regressors, savgol_velocity
-from .params import PAPER
+from .params import PAPER, settings_kwargs
 
 __all__ = [
     "TrainerError",
@@ -225,12 +225,7 @@ class TrainerSettings:
 
     @classmethod
     def from_dict(cls, data: dict) -> "TrainerSettings":
-        if not isinstance(data, dict):
-            raise TrainerError(f"trainer settings must be a JSON object, got {type(data).__name__}")
-        unknown = sorted(set(data) - set(cls.__dataclass_fields__))
-        if unknown:
-            raise TrainerError(f"unknown trainer setting(s) {unknown}; known: {sorted(cls.__dataclass_fields__)}")
-        return cls(**data)
+        return cls(**settings_kwargs(cls, data, what="trainer setting", error=TrainerError))
 
 
 DEFAULT_TRAINER = TrainerSettings()
