@@ -60,6 +60,7 @@ def test_verify_model_weights_validates_shapes():
 
 
 RTOL_CANCELLATION = 1e-12  # relative round-off of a sum whose terms cancel (double precision, a few ops)
+UNDERFLOW_ABS = 64 * np.finfo(float).smallest_subnormal  # below the normal range round-off is absolute (5e-324 each)
 _f = primitive_function()
 _V = lyapunov_function()
 _jt = None
@@ -80,10 +81,12 @@ def _vdot(x, v, G, tau):
 @given(x=st.floats(-5, 5), v=st.floats(-20, 20), G=st.floats(-3, 3), tau=st.floats(PAPER.tau_min, PAPER.tau_max))
 @example(x=1.0, v=1.0, G=1.0, tau=15.0)
 @example(x=0.0, v=0.0, G=0.0, tau=15.0)
+@example(x=0.0, v=-2.2250738585e-313, G=1.0, tau=15.0)  # a subnormal v: V' evaluated as +5e-324
 def test_falsify_vdot_nonpositive(x, v, G, tau):
-    # V' is a sum of two terms that cancel in part (the beta-term); allow round-off of their size.
+    # V' is a sum of two terms that cancel in part (the beta-term); allow round-off of their size, and below the
+    # normal range the absolute round-off of subnormal numbers (a relative bound underflows to 0 there).
     a = PAPER.gamma + x**2 / (G**2 + PAPER.eps)
-    roundoff = RTOL_CANCELLATION * tau * a * abs(v) * (abs(v) + PAPER.beta * abs(x - G))
+    roundoff = RTOL_CANCELLATION * tau * a * abs(v) * (abs(v) + PAPER.beta * abs(x - G)) + UNDERFLOW_ABS
     assert _vdot(x, v, G, tau) <= roundoff
 
 

@@ -24,14 +24,25 @@ def _settle_time_s(G: float, params=PAPER) -> float:
 @given(G=goals, w=weights_sum_one(), state=primitive_states())
 @example(G=1.0, w=np.full(20, 0.05), state=(np.zeros(20), np.zeros(20)))
 @example(G=0.0, w=np.full(20, 0.05), state=(np.full(20, 0.5), np.zeros(20)))
+@example(G=1.25, w=np.full(20, 0.05), state=(np.r_[0.0, 0.46875, np.zeros(18)], np.r_[0.0, -2.25, np.zeros(18)]))
 def test_mixture_converges_to_goal(G, w, state):
+    """Every primitive reaches G. The horizon of the linearisation at G is not enough for a start that carries a
+    primitive near x = 0, where its gain falls to gamma (the slowest rate, that of G = 0) and it lingers (the second
+    example: x = 0.47 moving at -2.25 towards 0 turns at x = -0.11 after 1 s and is within 1e-3 after 3-6 s, not
+    3 s). So it runs that horizon, then on in 1 s steps while any primitive is outside the tolerance, up to the
+    horizons at G and at 0 together."""
     x0, v0 = state
     st = Stepper(1, PAPER, rate_hz=RATE_HZ)
     st.configure(G=[G], w=w[None, :])
     st.reset(x=x0[None, :], v=v0[None, :])
+    tol = 1e-3 * (1 + abs(G))
     out = st.run(int(_settle_time_s(G) * RATE_HZ))
     assert np.all(np.isfinite(out["theta"]))
-    assert np.max(np.abs(st.x - G)) < 1e-3 * (1 + abs(G))
+    for _ in range(int(_settle_time_s(0.0))):
+        if np.max(np.abs(st.x - G)) < tol:
+            break
+        assert np.all(np.isfinite(st.run(int(RATE_HZ))["theta"]))
+    assert np.max(np.abs(st.x - G)) < tol
     assert abs(st.theta[0] - w.sum() * G) < 1e-3 * (1 + abs(G)) * np.abs(w).sum()
 
 

@@ -60,15 +60,17 @@ def test_theta_and_theta_dot_continuous_at_every_switch(seed, n_dofs, n_segments
     # theta'' right after a switch is the new piece's field, stiff: it can peak between two 100 Hz samples (seed
     # 35789: 17.6 and 7.0 rad/s^2 at the samples, above 57 in between), so its range over a period is taken from
     # the same plan replayed 8x finer
-    # the same plan 8x finer (the triggered policy's switch instants depend on the rate: matched by their order)
+    # the same plan 8x finer, around the switch and around the fine plan's nearest switch of the DOF (the triggered
+    # policy's switch instants depend on the rate)
     fine = replay(m, policy=policy, rate_hz=800.0, duration_s=m.duration_s if policy == "timed" else None)
     for d, sw in enumerate(plan.switch_times_s):
-        assert len(fine.switch_times_s[d]) == len(sw)
-        for t, t_fine in zip(sw, fine.switch_times_s[d]):
+        fine_sw = np.asarray(fine.switch_times_s[d], dtype=float)
+        for t in sw:
             k = int(round(t / h))
             if not 0 < k < plan.time_s.size - 1:
                 continue
-            inside = (fine.time_s >= t_fine - 2 * h) & (fine.time_s <= t_fine + 2 * h)
+            t_fine = fine_sw[np.argmin(np.abs(fine_sw - t))] if fine_sw.size else t
+            inside = (np.abs(fine.time_s - t) <= 2 * h) | (np.abs(fine.time_s - t_fine) <= 2 * h)
             acc = max(np.max(np.abs(plan.theta_ddot[k - 1:k + 2, d])), np.max(np.abs(fine.theta_ddot[inside, d])))
             # across a switch, theta changes by at most what theta' allows over one period either side
             bound = h * (2 * np.max(np.abs(plan.theta_dot[k - 1:k + 2, d])) + 1e-9) + 0.5 * h * h * acc
