@@ -8,7 +8,7 @@ import pytest
 from tfs.cli import main
 from tfs.datasets import bundled, load_recording
 from tfs.io_csv import read_csv, write_csv
-from tfs.model import load_model
+from tfs.model import MODEL_VERSION, load_model
 from tfs.replay import relative_rmse
 
 
@@ -67,7 +67,7 @@ def test_fit_csv_with_joints_unit_and_rate(tmp_path):
 def test_info_prints_summary(fitted, capsys):
     assert main(["info", str(fitted)]) == 0
     text = capsys.readouterr().out
-    assert "tfs-movement-model v1" in text and "segment 3" in text and "sha256" in text
+    assert f"tfs-movement-model v{MODEL_VERSION}" in text and "segment 3" in text and "sha256" in text
 
 
 def test_errors_are_reported_not_raised(tmp_path, capsys):

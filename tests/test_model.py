@@ -134,14 +134,26 @@ def test_new_start_posture_converges_to_the_same_subgoal(drinking):
     assert np.max(np.abs(plan.theta[k] - m.segments[0].goal)) < 0.02
 
 
-def test_time_scale_slows_the_same_plan(drinking):
+RATE_CONSISTENCY_RAD = np.deg2rad(0.01)
+"""The replay at the robot's 420 Hz and the converged solution (cvodes per piece) differ by at most this."""
+
+ATOL_CONVERGED_RAD = 1e-5
+"""Two converged replays of one model (other rate, other time scale) agree to this [rad]: the stepper's local
+tolerance is 1e-7 rad per step and the fit keeps a chain's perturbation gain below 100 (measured on the bundled
+model: 3e-7 rad); 1e-5 rad is 6e-4 deg, far below the 0.01 deg rate-consistency bound."""
+
+
+@pytest.mark.parametrize("factor, rate_hz", [(2.0, 50.0), (1.5, 100.0 / 1.5), (1.5, 420.0), (0.5, 420.0)])
+def test_time_scale_changes_the_duration_and_nothing_else(drinking, factor, rate_hz):
     _, m = drinking
-    slow = m.with_time_scale(2.0)
-    assert slow.duration_s == pytest.approx(2 * m.duration_s)
-    p1 = replay(m, rate_hz=100.0)
-    p2 = replay(slow, rate_hz=50.0, substeps=4)  # same rate x step, same substeps: the same plan
-    np.testing.assert_allclose(p2.theta, p1.theta, atol=1e-9)
-    np.testing.assert_allclose(p2.theta_dot, p1.theta_dot / 2, atol=1e-9)
+    slow = m.with_time_scale(factor)
+    assert slow.duration_s == pytest.approx(factor * m.duration_s)
+    p1 = replay(m, rate_hz=rate_hz * factor)  # the same instants in the original's time
+    p2 = replay(slow, rate_hz=rate_hz)
+    n = min(len(p1.time_s), len(p2.time_s))
+    np.testing.assert_allclose(p2.time_s[:n], factor * p1.time_s[:n], rtol=1e-12)
+    np.testing.assert_allclose(p2.theta[:n], p1.theta[:n], atol=ATOL_CONVERGED_RAD)
+    np.testing.assert_allclose(p2.theta_dot[:n] * factor, p1.theta_dot[:n], atol=ATOL_CONVERGED_RAD * 100)
 
 
 # -- files ----------------------------------------------------------------------------------------------------------
@@ -308,15 +320,18 @@ def test_refinement_never_fits_a_range_worse_than_one_piece(drinking):
     ("ue-adl/ADL004/ADL004CL5angles.csv", "left_shoulder_rotation"),
 ])
 def test_ill_conditioned_chains_are_refitted_without_losing_accuracy(shared_data, rel, dof):
-    """DOFs of small range whose short-piece chains amplified a 1e-6 start change by 1e5: the refit with the
-    exit-sensitivity rows keeps the short pieces (before: 4.0 % and 3.8 % of the range, with long pieces)."""
+    """DOFs of small range whose short-piece chains amplified a perturbation of their start by 1e3-1e5: the refit
+    keeps them accurate, and the chain the fit chose is the ODE at every rate (its 420 Hz replay is the converged
+    solution to 0.01 deg)."""
     from tfs.datasets import load_ue_adl, load_ui_prmd
+    from tfs.driver import ChainPiece, reference_chain
 
     rec = (load_ue_adl if rel.endswith(".csv") else load_ui_prmd)(shared_data / rel)
     model = fit_model(rec)
     d = rec.joint_names.index(dof)
     plan = replay(model).theta
     assert relative_rmse(rec.angles_rad, plan)[d] < 0.01
-    delta = 1e-6 * max(float(np.ptp(rec.angles_rad[:, d])), 1e-3)
-    moved = replay(model.with_start(model.start + delta * (np.arange(rec.n_dofs) == d))).theta
-    assert np.max(np.abs(moved[:, d] - plan[:, d])) <= DEFAULT_FIT.perturbation_gain_max * delta
+    fast = replay(model, rate_hz=420.0)
+    chain = [ChainPiece(p.t_start_s, p.goal, p.weights, p.params) for s in model.segments for p in s.pieces[d]]
+    ref = reference_chain(chain, theta0=model.start[d], v0=model.start_velocity[d], t_s=fast.time_s)
+    assert np.max(np.abs(fast.theta[:, d] - ref)) <= RATE_CONSISTENCY_RAD

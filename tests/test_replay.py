@@ -82,17 +82,25 @@ def test_theta_and_theta_dot_continuous_at_every_switch(seed, n_dofs, n_segments
 
 @given(seed=st.integers(0, 2**31 - 1))
 def test_switch_keeps_plan_state_exactly(seed):
-    """At the switch instant itself the planner's theta and theta' are unchanged (sum w = 1)."""
+    """At the switch instant itself the planner's theta and theta' are unchanged (sum w = 1), on and off the grid."""
     m = _random_model(seed, 2, 2, 3)
-    p = Planner(m, rate_hz=100.0)
-    for _ in range(int(round(m.duration_s * 100))):
-        before = (p.theta, p.theta_dot)
-        n_sw = sum(len(s) for s in p._switches)
-        p._advance()
-        if sum(len(s) for s in p._switches) > n_sw:
-            np.testing.assert_allclose(p._offset + p._stepper.theta, before[0], atol=1e-12)
-            np.testing.assert_allclose(p._stepper.theta_dot, before[1], atol=1e-9)
-        p.step(None)
+    for rate in (100.0, 420.0):
+        p = Planner(m, rate_hz=rate)
+        seen = []
+        inner = p._switch
+
+        def switch(d, at):
+            before = (p._offset[d] + p._stepper.theta[d], p._stepper.theta_dot[d])
+            inner(d, at)
+            seen.append((before, (p._offset[d] + p._stepper.theta[d], p._stepper.theta_dot[d])))
+
+        p._switch = switch
+        for _ in range(int(round(m.duration_s * rate))):
+            p.step(None)
+        assert seen, "no switch happened"
+        for (th0, thd0), (th1, thd1) in seen:
+            assert th1 == pytest.approx(th0, abs=1e-12)
+            assert thd1 == pytest.approx(thd0, abs=1e-9)
 
 
 def test_timed_replay_reproduces_the_fit_and_the_planner_agrees(drinking):

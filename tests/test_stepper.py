@@ -1,4 +1,7 @@
-"""The fixed-rate ROS2 stepper: convergence order, stiff stability, backends, and bad input."""
+"""The ROS2 stepper: convergence order of the fixed-step scheme, the error-controlled stepper against a converged
+reference, stiff stability, backends, and bad input."""
+
+import math
 
 import numpy as np
 import pytest
@@ -10,8 +13,9 @@ UNIFORM = np.full(20, 1 / 20)
 
 
 def _fixed_step_theta(params, rate_hz, duration_s, G=1.0, w=None, backend="auto"):
+    """One ROS2 step per period (no error control): the scheme itself."""
     w = UNIFORM if w is None else w
-    st = Stepper(1, params, rate_hz=rate_hz, backend=backend)
+    st = Stepper(1, params, rate_hz=rate_hz, backend=backend, max_step_s=1.0, tolerance_rad=math.inf)
     st.configure(G=[G], w=w[None, :])
     return st.run(int(round(duration_s * rate_hz)))["theta"][:, 0]
 

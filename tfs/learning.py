@@ -38,12 +38,8 @@ __all__ = [
     "fit_constrained",
     "RecursiveLeastSquares",
     "null_space_basis",
-    "DEFAULT_SUBSTEP_RATE_HZ",
     "DEFAULT_RELATIVE_RIDGE",
 ]
-
-DEFAULT_SUBSTEP_RATE_HZ = 400.0
-"""Regressors are simulated with substeps of at most 1/400 s, so their stepper error stays near that of replay."""
 
 DEFAULT_RELATIVE_RIDGE = 1e-6
 """Default Tikhonov weight of a fit, relative to the mean squared regressor. The bell-shaped velocity regressors
@@ -116,9 +112,12 @@ def savgol_velocity(theta, rate_hz: float, *, window_s: float = 0.09, polyorder:
     return savgol_filter(a, win, polyorder, deriv=1, delta=1.0 / rate, axis=0, mode="interp")
 
 
-def primitive_regressors(params: TFSParams, G, *, n_samples: int, rate_hz: float, v0=None,
-                         substep_rate_hz: float = DEFAULT_SUBSTEP_RATE_HZ) -> tuple[np.ndarray, np.ndarray]:
+def primitive_regressors(params: TFSParams, G, *, n_samples: int, rate_hz: float, v0=None
+                         ) -> tuple[np.ndarray, np.ndarray]:
     """Simulate the N primitives of each DOF from x = 0 towards its goal, theta_R = theta.
+
+    The samples are those of the converged solution of eqs. (1)-(2) (the stepper's rule cuts every period into
+    as many ROS2 steps as the state needs), so weights fitted to them fit the ODE, not one discretisation of it.
 
     Parameters
     ----------
@@ -133,14 +132,13 @@ def primitive_regressors(params: TFSParams, G, *, n_samples: int, rate_hz: float
     G = np.atleast_1d(_as_signal("G", np.atleast_1d(G)))
     rate = _check_rate(rate_hz)
     D = G.size
-    substeps = max(1, int(np.ceil(substep_rate_hz / rate)))
     st = Stepper(D, params, rate_hz=rate)
     st.configure(G=G)
     v_init = None
     if v0 is not None:
         v_init = np.broadcast_to(np.asarray(v0, float).reshape(D, -1), (D, params.n_primitives))
     st.reset(v=v_init)
-    out = st.run(int(n_samples) - 1, substeps=substeps, record_state=True)
+    out = st.run(int(n_samples) - 1, record_state=True)
     return out["x"], out["v"]
 
 

@@ -79,7 +79,9 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .learning import DEFAULT_RELATIVE_RIDGE, DEFAULT_SUBSTEP_RATE_HZ, fit_constrained, primitive_regressors, savgol_velocity
+from .driver import ChainPiece, run_chain
+from .stepper import StepperError
+from .learning import DEFAULT_RELATIVE_RIDGE, fit_constrained, primitive_regressors, savgol_velocity
 from .params import PAPER, ParameterError, TFSParams, settings_kwargs
 from .recording import RecordingWarning, format_ranges
 from .segmentation import DEFAULT_SEGMENTATION, SegmentationSettings, segment
@@ -105,7 +107,7 @@ __all__ = [
 ]
 
 MODEL_FORMAT = "tfs-movement-model"
-MODEL_VERSION = 1
+MODEL_VERSION = 2
 
 SUM_W_TOL = 1e-6
 """|sum w - 1| allowed in a model: the constrained fit gives 1e-15; more means an edited or corrupt file."""
@@ -153,13 +155,15 @@ class FitSettings:
     segmentation : SegmentationSettings
     eps_rel : float — eps = max(eps_rel * G^2, eps_floor_rad2) per piece [-] (paper's eps/G^2 at G = 1).
     eps_floor_rad2 : float — floor of eps [rad^2] (the shape of a 1 mrad move; G = 0 stays well defined).
+    scale_floor_rom_rel : float — the scale S of eps = eps_rel * S^2 is at least this fraction of the DOF's range
+        of motion: a near-rest piece of a DOF that moves far elsewhere keeps a gain that a perturbation of the
+        DOF's own size cannot blow up (measured below).
     max_bank_s : float — pieces longer than this run a bank time-scaled by max_bank_s / duration [s].
     velocity_weight_s : float — a in the target ||X w - dtheta||^2 + a^2 ||V w - theta'||^2 [s].
     ridge_rel : float — Tikhonov weight relative to the mean squared regressor.
     refine_tolerance_rel : float — a piece is split while its RMSE > this x the DOF's range of motion [-].
     refine_tolerance_abs_rad : float — ... and > this [rad] (no refinement below sensor resolution).
     min_split_s : float — refinement never makes a piece shorter than this [s].
-    substep_rate_hz : float — the regressors (and the replay) step at least at this rate [Hz].
     use_start_velocity : bool — the first piece starts with the recorded velocity (else from rest).
     perturbation_gain_max : float — the fit of a DOF is redone with twice ``min_split_s`` (up to 4 times) while
         the fitted chain of pieces amplifies a perturbation of its start by more than this factor.
@@ -188,14 +192,14 @@ class FitSettings:
     segmentation: SegmentationSettings = field(default=DEFAULT_SEGMENTATION)
     eps_rel: float = 0.005
     eps_floor_rad2: float = 5e-9
+    scale_floor_rom_rel: float = 0.05
     max_bank_s: float = 2.0
     velocity_weight_s: float = 0.02
     ridge_rel: float = DEFAULT_RELATIVE_RIDGE
     refine_tolerance_rel: float = 0.003
     refine_tolerance_abs_rad: float = 1e-5
     min_split_s: float = 0.03
-    perturbation_gain_max: float = 1e4
-    substep_rate_hz: float = DEFAULT_SUBSTEP_RATE_HZ
+    perturbation_gain_max: float = 100.0
     use_start_velocity: bool = True
     max_weight_l1: float = 64.0
     stable_weights: bool = True
@@ -208,10 +212,11 @@ class FitSettings:
         if not isinstance(self.segmentation, SegmentationSettings):
             raise ModelError(f"FitSettings.segmentation must be a SegmentationSettings, got "
                              f"{type(self.segmentation).__name__}")
-        for name in ("eps_rel", "eps_floor_rad2", "max_bank_s", "min_split_s", "substep_rate_hz",
+        for name in ("eps_rel", "eps_floor_rad2", "max_bank_s", "min_split_s",
                      "perturbation_gain_max", "max_weight_l1", "jump_speed_rad_s"):
             _real(f"FitSettings.{name}", getattr(self, name), positive=True)
-        for name in ("velocity_weight_s", "ridge_rel", "end_weight", "sensitivity_weight", "end_velocity_weight_s", "refine_tolerance_rel", "refine_tolerance_abs_rad"):
+        for name in ("velocity_weight_s", "ridge_rel", "end_weight", "sensitivity_weight", "end_velocity_weight_s", "refine_tolerance_rel", "refine_tolerance_abs_rad",
+                     "scale_floor_rom_rel"):
             _real(f"FitSettings.{name}", getattr(self, name), nonneg=True)
         if not isinstance(self.stable_weights, bool):
             raise ModelError(f"FitSettings.stable_weights must be a bool, got {self.stable_weights!r}")
@@ -238,7 +243,7 @@ MAX_RIDGE_REL = 1e6
 
 
 def piece_params(base: TFSParams, G: float, duration_s: float, settings: FitSettings = DEFAULT_FIT, *,
-                 excursion: float = 0.0, jump: bool = False) -> TFSParams:
+                 excursion: float = 0.0, jump: bool = False, rom_rad: float = 0.0) -> TFSParams:
     """Parameters of one piece: the base bank, time-scaled if longer than ``max_bank_s``, eps scaled with S^2.
 
     Parameters
@@ -255,7 +260,7 @@ def piece_params(base: TFSParams, G: float, duration_s: float, settings: FitSett
     p = base
     if duration_s > settings.max_bank_s or jump:
         p = p.time_scaled(settings.max_bank_s / duration_s)
-    S = max(abs(float(G)), float(excursion))
+    S = max(abs(float(G)), float(excursion), settings.scale_floor_rom_rel * float(rom_rad))
     return replace(p, eps=max(settings.eps_rel * S * S, settings.eps_floor_rad2))
 
 
@@ -572,18 +577,18 @@ def _replace_dof(s: Segment, d: int, dof: tuple, *, goal: float | None = None, s
 
 
 def _fit_piece(q, qd, theta0: float, v0: float, rate_hz: float, base: TFSParams, settings: FitSettings, *,
-               jump: bool = False, sensitivity: float = 0.0):
+               jump: bool = False, sensitivity: float = 0.0, rom_rad: float = 0.0):
     """Fit one piece over samples q (L+1,) from the plan state (theta0, v0). Returns (goal, w, params, plan, v_end)."""
     L = q.size - 1
     G = float(q[-1] - theta0)
-    params = piece_params(base, G, L / rate_hz, settings, excursion=float(np.max(np.abs(q - theta0))), jump=jump)
+    params = piece_params(base, G, L / rate_hz, settings, excursion=float(np.max(np.abs(q - theta0))), jump=jump,
+                          rom_rad=rom_rad)
     cs = sensitivity
     Gs, v0s = [G], [v0]
     if cs > 0:  # two more runs, for the exit-state sensitivities d v_i(T) / d v0 and d v_i(T) / dG
         dv, dG = 1e-6 * max(1.0, abs(v0)), 1e-6 * max(1e-3, abs(G))
         Gs, v0s = [G, G, G + dG], [v0, v0 + dv, v0]
-    Xs, Vs = primitive_regressors(params, Gs, n_samples=L + 1, rate_hz=rate_hz, v0=v0s,
-                                  substep_rate_hz=settings.substep_rate_hz)
+    Xs, Vs = primitive_regressors(params, Gs, n_samples=L + 1, rate_hz=rate_hz, v0=v0s)
     X, V = Xs[:, 0, :], Vs[:, 0, :]
     a = settings.velocity_weight_s
     A = np.vstack([X, a * V]) if a > 0 else X
@@ -619,24 +624,12 @@ def _fit_piece(q, qd, theta0: float, v0: float, rate_hz: float, base: TFSParams,
     return float(q[-1]), w, params, theta0 + X @ w, float(V[-1] @ w)
 
 
-def _chain(pieces, theta0: float, v0: float, rate_hz: float, substep_rate_hz: float) -> np.ndarray:
+def _chain(pieces, theta0: float, v0: float, rate_hz: float) -> np.ndarray:
     """Replay of one DOF's fitted pieces (k0, k1, goal, w, params) from (theta0, v0), as the replay does it."""
-    from .stepper import Stepper
-
-    n = pieces[-1][1] + 1
-    out = np.empty(n)
-    out[0] = theta0
-    substeps = max(1, int(np.ceil(substep_rate_hz / rate_hz)))
-    th, thd = theta0, v0
-    for k0, k1, goal, w, params in pieces:
-        N = params.n_primitives
-        st = Stepper(1, params, rate_hz=rate_hz)
-        st.configure(G=[goal - th], w=w[None, :])
-        st.reset(np.zeros((1, N)), np.full((1, N), thd))
-        r = st.run(k1 - k0, substeps=substeps)
-        out[k0:k1 + 1] = th + r["theta"][:, 0]
-        th, thd = float(out[k1]), float(r["theta_dot"][-1, 0])
-    return out
+    run = run_chain([ChainPiece(t_start_s=k0 / rate_hz, goal=goal, weights=w, params=params)
+                     for k0, k1, goal, w, params in pieces],
+                    theta0=theta0, v0=v0, rate_hz=rate_hz, n_steps=pieces[-1][1], t0_s=0.0)
+    return run.theta
 
 
 def _fit_dof(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings, v_start: float,
@@ -645,23 +638,47 @@ def _fit_dof(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings
 
     Conditioning: a chain of short pieces with large weights can amplify a tiny change of its start state
     (measured: 1e-6 rad at the start of ADL005DL3's left shoulder abduction became 17000 rad with 0.03 s pieces).
-    The chain is replayed from a start shifted by ``delta``; while the plan moves by more than
-    ``perturbation_gain_max * delta`` the DOF is refitted, with the exit-sensitivity rows (weight
-    ``sensitivity_weight``, then 3x) and then with twice the shortest split, up to 16x (module docstring).
+    While :func:`chain_gain` exceeds ``perturbation_gain_max`` the DOF is refitted, with the exit-sensitivity rows
+    (weight ``sensitivity_weight``, then 3x) and then with twice the shortest split, up to 16x (module docstring).
     """
     rom = float(q.max() - q.min())
-    delta = 1e-6 * max(rom, 1e-3)
     min_split_s = settings.min_split_s
     cw = settings.sensitivity_weight
     tries = [(min_split_s * 2 ** k, c) for k in range(5) for c in ((0.0, cw, 3 * cw) if cw > 0 else (0.0,))]
+    best = None
     for min_split_s, c in tries:
         pieces, plan = _fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, jumps, c)
-        if len(pieces) <= 1:
-            break
-        moved = _chain(pieces, float(q[0]) + delta, v_start, rate_hz, settings.substep_rate_hz)
-        if np.all(np.isfinite(moved)) and np.max(np.abs(moved - plan)) <= settings.perturbation_gain_max * delta:
-            break
-    return pieces, plan
+        gain = 1.0 if len(pieces) <= 1 else chain_gain(pieces, float(q[0]), v_start, rate_hz, rom)
+        if gain <= settings.perturbation_gain_max:
+            return pieces, plan
+        if best is None or gain < best[0]:
+            best = (gain, pieces, plan)
+    return best[1], best[2]  # no try met the bound: the best conditioned one
+
+
+GAIN_TIME_S = 0.1
+"""A start-velocity perturbation dv is compared with a start-angle perturbation of dv * GAIN_TIME_S [s]."""
+
+
+def chain_gain(pieces, theta0: float, v0: float, rate_hz: float, rom_rad: float) -> float:
+    """How much a DOF's chain of pieces amplifies a perturbation of its start state (inf if it diverges).
+
+    The chain is replayed from (theta0 + d, v0) and from (theta0, v0 + d / GAIN_TIME_S), d = 1e-4 x the range of
+    motion (floored at 1e-7 rad: far above the stepper's tolerance, small enough to stay linear); the gain is the
+    largest change of the plan divided by d. A gain of 1 means the perturbation is carried, not amplified.
+    """
+    d = 1e-4 * max(rom_rad, 1e-3)
+    ref = _chain(pieces, theta0, v0, rate_hz)
+    gains = []
+    for dt, dv in ((d, 0.0), (0.0, d / GAIN_TIME_S)):
+        try:
+            moved = _chain(pieces, theta0 + dt, v0 + dv, rate_hz)
+        except StepperError:  # the perturbed chain diverges
+            return math.inf
+        if not np.all(np.isfinite(moved)):
+            return math.inf
+        gains.append(float(np.max(np.abs(moved - ref))) / d)
+    return max(gains)
 
 
 def _fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, jumps=frozenset(),
@@ -675,7 +692,7 @@ def _fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, ju
         """Pieces over samples k0..k1 from the plan state (th, thd): (pieces, plan, sse, theta_end, v_end)."""
         jump = k1 == k0 + 1 and k0 in jumps
         goal, w, params, seg, v_end = _fit_piece(q[k0:k1 + 1], qd[k0:k1 + 1], th, thd, rate_hz, base, settings,
-                                                 jump=jump, sensitivity=sensitivity)
+                                                 jump=jump, sensitivity=sensitivity, rom_rad=rom)
         sse = float(np.sum((seg - q[k0:k1 + 1]) ** 2))
         single = ([(k0, k1, goal, w, params)], seg, sse, float(seg[-1]), v_end)
         if math.sqrt(sse / (k1 - k0 + 1)) > tol and k1 - k0 >= 2 * min_split:

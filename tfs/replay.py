@@ -32,7 +32,8 @@ import numpy as np
 from .model import MovementModel
 from .params import validate_rate_hz
 from .primitive import PlanState
-from .stepper import Stepper
+from .driver import ChainPiece, grid_position, period_events, run_chain
+from .stepper import Stepper, StepperError
 
 __all__ = ["ReplayError", "Plan", "Planner", "replay", "relative_rmse", "shape_correlation", "POLICIES",
            "DEFAULT_TOLERANCE_RAD"]
@@ -41,6 +42,9 @@ POLICIES = ("timed", "triggered")
 
 DEFAULT_TOLERANCE_RAD = 0.01
 """Default tolerance of the state-triggered policy [rad] (0.57 deg, below the motion-capture accuracy)."""
+
+MAX_REPLAY_SAMPLES = 50_000_000
+"""A replay longer than this many samples is refused (it would need gigabytes of memory)."""
 
 
 class ReplayError(ValueError):
@@ -67,9 +71,9 @@ class Plan:
     switch_times_s: tuple
 
 
-def _substeps(rate_hz: float, substeps, model: MovementModel) -> int:
+def _substeps(substeps) -> int:
     if substeps is None:
-        return max(1, int(np.ceil(model.fit.substep_rate_hz / rate_hz)))  # as tfs.learning.primitive_regressors
+        return 1
     if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
         raise ReplayError(f"substeps must be a positive integer, got {substeps!r}")
     return int(substeps)
@@ -77,6 +81,15 @@ def _substeps(rate_hz: float, substeps, model: MovementModel) -> int:
 
 def _rate(rate_hz, model: MovementModel) -> float:
     return validate_rate_hz(model.rate_hz if rate_hz is None else rate_hz, error=ReplayError)
+
+
+def _served(fn, rate: float):
+    """Run ``fn()``; a stepper that cannot serve the model at ``rate`` becomes a ReplayError that says so."""
+    try:
+        return fn()
+    except StepperError as exc:
+        raise ReplayError(f"the model cannot be stepped at {rate:g} Hz: {exc}; use a higher rate (more "
+                          "periods) or a smaller time scale change") from None
 
 
 class Planner:
@@ -87,7 +100,8 @@ class Planner:
     model : MovementModel
     rate_hz : float — control rate (period h = 1 / rate_hz) [Hz]; default the model's rate.
     policy : "timed" or "triggered".
-    substeps : int, optional — ROS2 steps per period (default: enough for ``model.fit.substep_rate_hz``).
+    substeps : int, optional — at least this many ROS2 steps per period (the stepper's rule takes as many as
+        the state needs in any case, :func:`tfs.stepper.next_step_s`).
     tolerance_rad : float — the triggered policy's tolerance [rad].
 
     Use::
@@ -97,6 +111,9 @@ class Planner:
 
     :meth:`step` advances the plan by one period with ``theta_R`` held over it and returns the plan at the
     end of the period (absolute [rad], [rad/s], [rad/s^2], new arrays). ``planner.time_s`` is that time.
+    A piece that takes over inside a period does so at its instant: the period is cut there
+    (:func:`tfs.driver.period_events`), as :func:`tfs.driver.run_chain` does, so the planner's samples are those
+    of :func:`replay` at every rate.
     """
 
     def __init__(self, model: MovementModel, *, rate_hz: float | None = None, policy: str = "timed",
@@ -112,17 +129,12 @@ class Planner:
         self.policy = policy
         self.tolerance_rad = tol
         self.rate_hz = _rate(rate_hz, model)
-        self.substeps = _substeps(self.rate_hz, substeps, model)
-        # one ROS2 step per substep: the workspace runs at substeps x the control rate
-        self._stepper = Stepper(model.n_dofs, model.params, rate_hz=self.rate_hz * self.substeps)
-        # flattened per-DOF piece lists with their segment index and switch tick
-        self._pieces = []
-        for d in range(model.n_dofs):
-            lst = []
-            for k, s in enumerate(model.segments):
-                for p in s.pieces[d]:
-                    lst.append((k, int(round(p.t_start_s * self.rate_hz)), p))
-            self._pieces.append(lst)
+        self.substeps = _substeps(substeps)
+        self._stepper = Stepper(model.n_dofs, model.params, rate_hz=self.rate_hz)
+        self._stepper.max_step_s = min(self._stepper.max_step_s, 1.0 / (self.rate_hz * self.substeps))
+        # flattened per-DOF piece lists: (segment index, piece)
+        self._pieces = [[(k, p) for k, s in enumerate(model.segments) for p in s.pieces[d]]
+                        for d in range(model.n_dofs)]
         self.reset()
 
     # -- state --------------------------------------------------------------------------------------------------
@@ -135,6 +147,10 @@ class Planner:
         self._segment = 0
         self._offset = np.array(m.start, dtype=float)
         self._switches = [[] for _ in range(D)]
+        # per DOF: how much later than recorded its pieces take over [s] (the triggered policy's wait; 0 timed),
+        # and the grid position [periods] of its next switch
+        self._lag_s = [0.0] * D
+        self._due = [self._due_position(d) for d in range(D)]
         st = self._stepper
         st.reset(np.zeros((D, N)), np.repeat(m.start_velocity[:, None], N, axis=1))
         for d in range(D):
@@ -143,12 +159,22 @@ class Planner:
         self._theta_dot = st.theta_dot.copy()
         self._theta_ddot = st.theta_ddot.copy()
 
+    def _due_position(self, d: int) -> float:
+        """Grid position [periods] of DOF d's next switch: the next piece's recorded instant plus the DOF's lag
+        (0 under the timed policy, and under the triggered one while nothing waits); inf on the last piece."""
+        lst, j = self._pieces[d], self._j[d]
+        if j + 1 >= len(lst):
+            return math.inf
+        return grid_position(lst[j + 1][1].t_start_s + self._lag_s[d], 0.0, self.rate_hz)
+
     def _configure(self, d: int, theta_now: float) -> None:
-        p = self._pieces[d][self._j[d]][2]
+        p = self._pieces[d][self._j[d]][1]
         self._stepper.configure(G=p.goal - theta_now, w=p.weights, params=p.params, dof=d)
 
-    def _switch(self, d: int) -> None:
-        """DOF d to its next piece, from the current plan: x = 0, v_i = theta' (continuity)."""
+    def _switch(self, d: int, at: float) -> None:
+        """DOF d to its next piece at grid position ``at``, from the current plan: x = 0, v_i = theta'."""
+        if at > self._due[d]:  # it waited (triggered policy): every later piece of the DOF waits as long
+            self._lag_s[d] += (at - self._due[d]) / self.rate_hz
         st = self._stepper
         theta_now = float(self._offset[d] + st.theta[d])
         x, v = st.x.copy(), st.v.copy()
@@ -158,7 +184,8 @@ class Planner:
         self._offset[d] = theta_now
         st.reset(x, v)
         self._configure(d, theta_now)
-        self._switches[d].append(self._tick / self.rate_hz)
+        self._switches[d].append(at / self.rate_hz)
+        self._due[d] = self._due_position(d)
 
     @property
     def time_s(self) -> float:
@@ -185,45 +212,60 @@ class Planner:
         last = all(j == len(p) - 1 for j, p in zip(self._j, self._pieces))
         return last and bool(np.all(np.abs(self._theta - self.model.goal) <= self.tolerance_rad))
 
-    def _advance(self) -> None:
-        D = self.model.n_dofs
-        if self.policy == "timed":
-            for d in range(D):
-                lst = self._pieces[d]
-                while self._j[d] + 1 < len(lst) and lst[self._j[d] + 1][1] <= self._tick:
-                    self._switch(d)
-            self._segment = max(self._pieces[d][self._j[d]][0] for d in range(D))
-            return
-        st = self._stepper
-        for d in range(D):
-            lst = self._pieces[d]
-            while (self._j[d] + 1 < len(lst) and lst[self._j[d] + 1][0] == self._segment
-                   and abs(self._offset[d] + st.theta[d] - lst[self._j[d]][2].goal) <= self.tolerance_rad):
-                self._switch(d)
-        if self._segment + 1 < len(self.model.segments):
-            seg_goal = self.model.segments[self._segment].goal
-            on_last = all(self._j[d] + 1 < len(self._pieces[d]) and self._pieces[d][self._j[d] + 1][0] > self._segment
-                          for d in range(D))
-            if on_last and np.all(np.abs(self._offset + st.theta - seg_goal) <= self.tolerance_rad):
-                self._segment += 1
-                for d in range(D):
-                    self._switch(d)
+    def _ready(self, d: int, at: float, theta_R) -> bool:
+        """Triggered policy: may DOF d, due at or before grid position ``at``, hand over now? Its realised angle
+        must be within tolerance of the plan and, where its next piece opens a new segment, every other DOF must
+        have reached the end of the current segment too (due and within tolerance, or already past it)."""
+
+        def tracking(e: int) -> bool:
+            return theta_R is None or abs(theta_R[e] - (self._offset[e] + self._stepper.theta[e])) <= self.tolerance_rad
+
+        if not tracking(d):
+            return False
+        lst, j = self._pieces[d], self._j[d]
+        nxt = lst[j + 1][0]
+        if nxt == lst[j][0]:
+            return True
+        for e in range(self.model.n_dofs):
+            le, je = self._pieces[e], self._j[e]
+            if e == d or le[je][0] >= nxt:
+                continue
+            if not (je + 1 < len(le) and le[je + 1][0] >= nxt and self._due[e] <= at and tracking(e)):
+                return False
+        return True
+
+    def _take_over(self, at: float, theta_R) -> None:
+        """Switch every DOF whose next piece is due at or before grid position ``at`` (and, triggered, ready)."""
+        due = [d for d in range(self.model.n_dofs) if self._due[d] <= at]
+        if self.policy == "triggered":
+            due = [d for d in due if self._ready(d, at, theta_R)]
+        for d in due:
+            self._switch(d, at)
+        if due:
+            self._segment = max(self._pieces[d][self._j[d]][0] for d in range(self.model.n_dofs))
 
     def step(self, theta_R=None):
         """Advance one period; ``theta_R``: realised angles (D,) [rad], absolute, or None (unperturbed).
 
-        Returns ``(theta, theta_dot, theta_ddot)``, each (D,), the plan at the end of the period.
+        Returns ``(theta, theta_dot, theta_ddot)``, each (D,), the plan at the end of the period. Pieces due
+        inside the period take over at their instants (the period is cut there).
         """
-        self._advance()
         st = self._stepper
-        rel = None
+        tr = None
         if theta_R is not None:
             tr = np.asarray(theta_R, dtype=float)
             if tr.shape != self._offset.shape or not np.isfinite(tr).all():
                 raise ReplayError(f"theta_R must be {self.model.n_dofs} finite angles [rad], got {theta_R!r}")
-            rel = tr - self._offset
-        for _ in range(self.substeps):
-            st.step(rel)
+        k = self._tick
+        cur = float(k)
+        self._take_over(cur, tr)
+        while cur < k + 1:
+            at = min(period_events(self._due, k, after=cur), default=float(k + 1))
+            rel = None if tr is None else tr - self._offset
+            _served(lambda: st.step(rel, h_s=(at - cur) / self.rate_hz), self.rate_hz)
+            cur = at
+            if cur < k + 1:
+                self._take_over(cur, tr)
         self._tick += 1
         self._theta = theta = self._offset + st.theta
         self._theta_dot = theta_dot = st.theta_dot.copy()
@@ -232,36 +274,20 @@ class Planner:
 
 
 def _replay_timed_chunks(model: MovementModel, rate: float, substeps: int, n_steps: int, theta_R):
-    """Timed replay, each DOF on its own (no coupling): every piece run by the compiled rollout."""
-    D, N = model.n_dofs, model.params.n_primitives
+    """Timed replay, each DOF on its own (no coupling): every DOF's chain run by :func:`tfs.driver.run_chain`."""
+    D = model.n_dofs
     out = {k: np.empty((n_steps + 1, D)) for k in ("theta", "theta_dot", "theta_ddot")}
     seg_of = np.zeros((n_steps + 1, D), dtype=int)
     switches = []
     for d in range(D):
         pieces = [(k, p) for k, s in enumerate(model.segments) for p in s.pieces[d]]
-        ticks = [int(round(p.t_start_s * rate)) for _, p in pieces] + [n_steps]
-        theta, thd = float(model.start[d]), float(model.start_velocity[d])
-        sw = []
-        for j, (k, p) in enumerate(pieces):
-            a = min(ticks[j], n_steps)
-            b = n_steps if j + 1 == len(pieces) else min(max(ticks[j + 1], a), n_steps)
-            if j > 0 and b == a and j + 1 < len(pieces):
-                continue
-            st = Stepper(1, p.params, rate_hz=rate)
-            st.configure(G=[p.goal - theta], w=p.weights[None, :])
-            st.reset(np.zeros((1, N)), np.full((1, N), thd))
-            seq = None if theta_R is None else (theta_R[a:b, d:d + 1] - theta)
-            r = st.run(b - a, substeps=substeps, theta_R=seq)
-            out["theta"][a:b + 1, d] = theta + r["theta"][:, 0]
-            out["theta_dot"][a:b + 1, d] = r["theta_dot"][:, 0]
-            out["theta_ddot"][a:b + 1, d] = r["theta_ddot"][:, 0]
-            seg_of[a:b + 1, d] = k
-            if j > 0:
-                sw.append(a / rate)
-            theta, thd = float(out["theta"][b, d]), float(out["theta_dot"][b, d])
-            if b >= n_steps:
-                break
-        switches.append(np.array(sw))
+        run = _served(lambda: run_chain(
+            [ChainPiece(t_start_s=p.t_start_s, goal=p.goal, weights=p.weights, params=p.params) for _, p in pieces],
+            theta0=float(model.start[d]), v0=float(model.start_velocity[d]), rate_hz=rate, n_steps=n_steps,
+            t0_s=0.0, theta_R=None if theta_R is None else theta_R[:, d], max_step_s=1.0 / (rate * substeps)), rate)
+        out["theta"][:, d], out["theta_dot"][:, d], out["theta_ddot"][:, d] = run.theta, run.theta_dot, run.theta_ddot
+        seg_of[:, d] = np.array([pieces[j][0] for j in run.piece_index])
+        switches.append(run.switch_times_s)
     return out, seg_of.max(axis=1), tuple(switches)
 
 
@@ -274,15 +300,18 @@ def replay(model: MovementModel, *, rate_hz: float | None = None, policy: str = 
     Parameters
     ----------
     model : MovementModel
-    rate_hz : float — output (and control) rate [Hz]; default the model's rate (exact reproduction of the fit).
-    policy : "timed" (switch at the recorded times) or "triggered" (switch when within ``tolerance_rad``).
+    rate_hz : float — output (and control) rate [Hz]; default the model's rate. Every rate gives the samples of
+        the same converged solution (the stepper cuts each period as the state needs, and pieces take over at
+        their instants, on the grid or not).
+    policy : "timed" (switch at the recorded times) or "triggered" (a piece hands over after its recorded
+        duration once the robot is within ``tolerance_rad`` of the plan; unperturbed, the same as "timed").
     theta_R : optional — realised angles, absolute [rad]: a callable ``theta_R(t_s, PlanState) -> (D,)`` (or
         None for "unperturbed this period") evaluated at the start of each period, or an array (n_steps, D)
         held over each period; None: unperturbed.
     duration_s : float, optional — how long to replay [s]; default the model's duration ("timed"), or until
         the final goal is reached within the tolerance ("triggered", at most ``max_duration_s``, default
         3 x the model's duration + 1 s).
-    substeps : int, optional — ROS2 steps per period (default: at least ``model.fit.substep_rate_hz``).
+    substeps : int, optional — at least this many ROS2 steps per period (default: as the stepper's rule needs).
 
     Returns
     -------
@@ -293,7 +322,7 @@ def replay(model: MovementModel, *, rate_hz: float | None = None, policy: str = 
     if policy not in POLICIES:
         raise ReplayError(f"policy must be one of {POLICIES}, got {policy!r}")
     rate = _rate(rate_hz, model)
-    sub = _substeps(rate, substeps, model)
+    sub = _substeps(substeps)
     D = model.n_dofs
     if duration_s is not None:
         if not math.isfinite(duration_s) or duration_s < 0:
@@ -303,6 +332,9 @@ def replay(model: MovementModel, *, rate_hz: float | None = None, policy: str = 
         duration_s = model.duration_s if not open_ended else (
             3 * model.duration_s + 1.0 if max_duration_s is None else float(max_duration_s))
     n_steps = int(round(duration_s * rate))
+    if n_steps > MAX_REPLAY_SAMPLES:
+        raise ReplayError(f"{duration_s:g} s at {rate:g} Hz is {n_steps} samples, more than {MAX_REPLAY_SAMPLES}; "
+                          "replay a shorter stretch or at a lower rate")
     seq = None
     if theta_R is not None and not callable(theta_R):
         seq = np.asarray(theta_R, dtype=float)

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import math
 import warnings
 
 import casadi as ca
@@ -34,7 +35,8 @@ from . import dynamics
 from .codegen import compile_library, compiler
 from .params import TFSParams, validate_rate_hz
 
-__all__ = ["ros2_step_function", "Stepper", "reference_rollout", "StepperWarning", "GAMMA_ROS2"]
+__all__ = ["ros2_step_function", "next_step_s", "control_step", "Stepper", "StepperError", "reference_rollout",
+           "StepperWarning", "GAMMA_ROS2", "DEFAULT_MAX_STEP_S", "DEFAULT_TOLERANCE_RAD"]
 
 GAMMA_ROS2 = 1.0 + 1.0 / np.sqrt(2.0)
 """The ROS2 coefficient g = 1 + 1/sqrt(2) (L-stable choice)."""
@@ -47,24 +49,28 @@ class StepperWarning(UserWarning):
     """The stepper runs on a slower fallback path."""
 
 
-@functools.lru_cache(maxsize=None)
-def ros2_step_function(n_primitives: int, *, feedback: bool) -> ca.Function:
-    """One ROS2 step of one DOF's mixture as a CasADi SX Function.
+DEFAULT_MAX_STEP_S = 1.0 / 1000.0
+"""Longest ROS2 step [s] the stepper takes, whatever the control period (module docstring: how it was chosen)."""
 
-    ``tfs_step(x[N], v[N], w[N], G, theta_R, tau[N], gamma, eps, beta, mu, h)
-    -> (x_next[N], v_next[N], theta, theta_dot, theta_ddot)``
+DEFAULT_TOLERANCE_RAD = 1e-7
+"""Bound on each step's local error estimate in the plan [rad] (the step is retried shorter above it)."""
 
-    theta, theta_dot, theta_ddot are the plan (eqs. 3-4 and its derivative) at the *new* state, in
-    displacement coordinates; h is the step [s]. With ``feedback=False`` theta_R = theta (no perturbation) and
-    the theta_R input is ignored. theta_R is held constant over the step (zero-order hold of the robot's angle).
+MIN_STEP_S = 1e-12
+"""A step this short is accepted whatever its error estimate (round-off dominates there) [s]."""
+
+MAX_STEPS_PER_CALL = 200_000
+"""A single advance that would need more ROS2 steps (tried) than this is refused (too stiff to serve)."""
+
+
+def _jacobian_parts(n: int, feedback: bool):
+    """Symbols and the split Jacobian of one DOF's field: (syms, parts(xs, vs) -> (v', A, B, u)).
+
+    The field is built with theta as an independent symbol, so that its Jacobian splits into the per-primitive
+    block [[0, 1], [A_i, B_i]] and the rank-one coupling u w^T through theta = w.x (u = 0 without feedback).
     """
-    n = int(n_primitives)
     x, v, w, tau = (ca.SX.sym(s, n) for s in ("x", "v", "w", "tau"))
-    G, theta_R, gamma, eps, beta, mu, h = (ca.SX.sym(s) for s in ("G", "theta_R", "gamma", "eps", "beta", "mu", "h"))
+    G, theta_R, gamma, eps, beta, mu = (ca.SX.sym(s) for s in ("G", "theta_R", "gamma", "eps", "beta", "mu"))
     theta_sym = ca.SX.sym("theta")
-
-    # The field with theta as an independent symbol, so that its Jacobian splits into the per-primitive block
-    # and the rank-one coupling through theta = w.x.
     _, vd_open = dynamics.primitive_rhs(
         x, v, G, theta_R if feedback else theta_sym, theta_sym, tau, gamma, eps, beta, mu
     )
@@ -75,6 +81,28 @@ def ros2_step_function(n_primitives: int, *, feedback: bool) -> ca.Function:
     def parts(xs, vs):
         """(v', A, B, u) at the state (xs, vs), with theta = w.xs substituted."""
         return ca.substitute([vd_open, A_open, B_open, u_open], [x, v, theta_sym], [xs, vs, ca.dot(w, xs)])
+
+    return (x, v, w, G, theta_R, tau, gamma, eps, beta, mu), parts
+
+
+_STEP_INPUTS = ["x", "v", "w", "G", "theta_R", "tau", "gamma", "eps", "beta", "mu"]
+
+
+@functools.lru_cache(maxsize=None)
+def ros2_step_function(n_primitives: int, *, feedback: bool) -> ca.Function:
+    """One ROS2 step of one DOF's mixture as a CasADi SX Function.
+
+    ``tfs_step(x[N], v[N], w[N], G, theta_R, tau[N], gamma, eps, beta, mu, h)
+    -> (x_next[N], v_next[N], theta, theta_dot, theta_ddot, error)``
+
+    theta, theta_dot, theta_ddot are the plan (eqs. 3-4 and its derivative) at the *new* state, in
+    displacement coordinates; h is the step [s]; error [rad] estimates the step's local error in the plan
+    (sum_i |w_i| (|e_x_i| + h |e_v_i|), e = the difference to the embedded first-order solution). With ``feedback=False`` theta_R = theta (no perturbation) and
+    the theta_R input is ignored. theta_R is held constant over the step (zero-order hold of the robot's angle).
+    """
+    syms, parts = _jacobian_parts(int(n_primitives), feedback)
+    x, v, w = syms[:3]
+    h = ca.SX.sym("h")
 
     def field(xs, vs):
         return vs, parts(xs, vs)[0]
@@ -99,60 +127,119 @@ def ros2_step_function(n_primitives: int, *, feedback: bool) -> ca.Function:
     x1 = x + 1.5 * h * k1x + 0.5 * h * k2x
     v1 = v + 1.5 * h * k1v + 0.5 * h * k2v
     _, vd1 = field(x1, v1)
+    # local error estimate: the embedded first-order solution y + h k1 differs from y1 by h/2 (k1 + k2); its effect
+    # on the plan is bounded by the weighted sum over primitives (position, and velocity over the step)
+    aw = ca.fabs(w)
+    err = 0.5 * h * (ca.dot(aw, ca.fabs(k1x + k2x)) + h * ca.dot(aw, ca.fabs(k1v + k2v)))
     return ca.Function(
         "tfs_step" if feedback else "tfs_step_free",
-        [x, v, w, G, theta_R, tau, gamma, eps, beta, mu, h],
-        [x1, v1, ca.dot(w, x1), ca.dot(w, v1), ca.dot(w, vd1)],
-        ["x", "v", "w", "G", "theta_R", "tau", "gamma", "eps", "beta", "mu", "h"],
-        ["x_next", "v_next", "theta", "theta_dot", "theta_ddot"],
+        [*syms, h],
+        [x1, v1, ca.dot(w, x1), ca.dot(w, v1), ca.dot(w, vd1), err],
+        [*_STEP_INPUTS, "h"],
+        ["x_next", "v_next", "theta", "theta_dot", "theta_ddot", "error"],
     )
 
 
+def next_step_s(remaining_s: float, proposed_s: float, *, max_step_s: float) -> tuple[float, bool]:
+    """The stepping rule: the length of the next ROS2 step [s], and whether it ends the stretch.
+
+    The step is at most ``max_step_s`` and at most ``proposed_s`` (the error controller's proposal,
+    :func:`control_step`); a stretch that the next two steps would cover is cut into two equal steps (no sliver
+    at its end). The compiled driver applies the same rule (``_DRIVER_C``).
+    """
+    allowed = min(max_step_s, proposed_s)
+    if allowed >= remaining_s * (1.0 - 1e-9):
+        return remaining_s, True
+    if remaining_s < 2.0 * allowed:
+        return 0.5 * remaining_s, False
+    return allowed, False
+
+
+def control_step(h_s: float, error_rad: float, tolerance_rad: float) -> float:
+    """The error controller: the step to try after a step of ``h_s`` with local error estimate ``error_rad``.
+
+    The estimate is of second order in h (the embedded first-order solution), so h * 0.9 sqrt(tol / err),
+    within a factor 0.2 .. 4 of h. The same formula proposes the retry of a rejected step (err > tol).
+    """
+    fac = 4.0 if error_rad <= 0 else 0.9 * math.sqrt(tolerance_rad / error_rad)
+    return h_s * min(4.0, max(0.2, fac))
+
+
 # ---------------------------------------------------------------------------------------------------------------
-# Compiled backend: CasADi's C code of the step graph plus a loop over DOFs, built once per N and cached.
+# Compiled backend: CasADi's C code of the step graph plus the error-controlled loop over steps and DOFs,
+# built once per N and cached.
 
 _DRIVER_C = r"""
+#include <math.h>
 #include <string.h>
 #include "{header}"
-/* Loop over DOFs around the CasADi-generated step; in place on x, v (row d = DOF d, N entries). */
-int tfs_step_dofs_{tag}(int n_dofs, int n, double* x, double* v, const double* w, const double* G,
-                        const double* theta_R, const double* tau, const double* gamma, const double* eps,
-                        const double* beta, const double* mu, double h,
-                        double* theta, double* theta_dot, double* theta_ddot) {{
+/* Advance every DOF by h (row d = DOF d, N entries of x, v, in place) in ROS2 steps chosen by the rule of
+   tfs.stepper.next_step_s and the error controller of tfs.stepper.control_step. h = 0 only evaluates the outputs.
+   Returns 0, 2 (more than max_steps steps tried) or 3 (a non-finite state). */
+int tfs_advance_{tag}(int n_dofs, int n, double* x, double* v, const double* w, const double* G,
+                      const double* theta_R, const double* tau, const double* gamma, const double* eps,
+                      const double* beta, const double* mu, double h, double max_step,
+                      double tolerance, double min_step, long long max_steps, double* theta, double* theta_dot,
+                      double* theta_ddot) {{
     casadi_int sz_arg, sz_res, sz_iw, sz_w;
     {fname}_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
     const casadi_real* arg[sz_arg > 11 ? sz_arg : 11];
-    casadi_real* res[sz_res > 5 ? sz_res : 5];
+    casadi_real* res[sz_res > 6 ? sz_res : 6];
     casadi_int iw[sz_iw > 0 ? sz_iw : 1];
     casadi_real work[sz_w > 0 ? sz_w : 1];
-    double xn[n], vn[n];
+    double xn[n], vn[n], hs, remaining, proposed, err;
+    long long taken = 0;
     for (int d = 0; d < n_dofs; ++d) {{
         arg[0] = x + d * n; arg[1] = v + d * n; arg[2] = w + d * n; arg[3] = G + d; arg[4] = theta_R + d;
         arg[5] = tau + d * n; arg[6] = gamma + d; arg[7] = eps + d; arg[8] = beta + d; arg[9] = mu + d;
-        arg[10] = &h;
+        arg[10] = &hs;
         res[0] = xn; res[1] = vn; res[2] = theta + d; res[3] = theta_dot + d; res[4] = theta_ddot + d;
-        if ({fname}(arg, res, iw, work, 0)) return 1;
-        memcpy(x + d * n, xn, sizeof(double) * n);
-        memcpy(v + d * n, vn, sizeof(double) * n);
+        res[5] = &err;
+        remaining = h;
+        proposed = max_step;
+        if (!(remaining > 0)) {{  /* h = 0: the outputs at the state as it is */
+            hs = 0.0;
+            if ({fname}(arg, res, iw, work, 0)) return 1;
+            continue;
+        }}
+        while (remaining > 0) {{
+            /* the rule of tfs.stepper.next_step_s */
+            double allowed = proposed < max_step ? proposed : max_step;
+            int last = allowed >= remaining * (1.0 - 1e-9);
+            hs = last ? remaining : (remaining < 2.0 * allowed ? 0.5 * remaining : allowed);
+            if ({fname}(arg, res, iw, work, 0)) return 1;
+            if (++taken > max_steps) return 2;
+            /* the controller of tfs.stepper.control_step */
+            double fac = err > 0 ? 0.9 * sqrt(tolerance / err) : 4.0;
+            fac = fac < 0.2 ? 0.2 : (fac > 4.0 ? 4.0 : fac);
+            if (!(err <= tolerance) && hs > min_step) {{  /* rejected (a NaN estimate too): retry shorter */
+                proposed = hs * fac;
+                continue;
+            }}
+            for (int i = 0; i < n; ++i) if (!isfinite(xn[i]) || !isfinite(vn[i])) return 3;
+            memcpy(x + d * n, xn, sizeof(double) * n);
+            memcpy(v + d * n, vn, sizeof(double) * n);
+            remaining = last ? 0.0 : remaining - hs;
+            proposed = hs * fac;
+        }}
     }}
     return 0;
 }}
 
-/* n_steps outer steps of h, each made of `substeps` steps of h/substeps; theta_R_seq (n_steps x n_dofs) is held
-   over each outer step (ignored without feedback). Records the state after every outer step, row 0 = initial. */
-int tfs_rollout_{tag}(int n_dofs, int n, int n_steps, int substeps, double* x, double* v, const double* w,
+/* n_steps periods of h; theta_R_seq (n_steps x n_dofs) is held over each period (ignored without feedback).
+   Records the state after every period, row 0 = initial. */
+int tfs_rollout_{tag}(int n_dofs, int n, int n_steps, double* x, double* v, const double* w,
                       const double* G, const double* theta_R_seq, const double* tau, const double* gamma,
-                      const double* eps, const double* beta, const double* mu, double h,
-                      double* out_x, double* out_v, double* out_theta, double* out_theta_dot,
-                      double* out_theta_ddot) {{
+                      const double* eps, const double* beta, const double* mu, double h, double max_step,
+                      double tolerance, double min_step, long long max_steps, double* out_x,
+                      double* out_v, double* out_theta, double* out_theta_dot, double* out_theta_ddot) {{
     const int m = n_dofs * n;
-    double hs = h / substeps;
     for (int k = 0; k < n_steps; ++k) {{
-        for (int s = 0; s < substeps; ++s) {{
-            if (tfs_step_dofs_{tag}(n_dofs, n, x, v, w, G, theta_R_seq + k * n_dofs, tau, gamma, eps, beta, mu,
-                                    hs, out_theta + (k + 1) * n_dofs, out_theta_dot + (k + 1) * n_dofs,
-                                    out_theta_ddot + (k + 1) * n_dofs)) return 1;
-        }}
+        int rc = tfs_advance_{tag}(n_dofs, n, x, v, w, G, theta_R_seq + k * n_dofs, tau, gamma, eps, beta, mu,
+                                   h, max_step, tolerance, min_step, max_steps,
+                                   out_theta + (k + 1) * n_dofs,
+                                   out_theta_dot + (k + 1) * n_dofs, out_theta_ddot + (k + 1) * n_dofs);
+        if (rc) return rc;
         if (out_x) memcpy(out_x + (k + 1) * m, x, sizeof(double) * m);
         if (out_v) memcpy(out_v + (k + 1) * m, v, sizeof(double) * m);
     }}
@@ -160,26 +247,36 @@ int tfs_rollout_{tag}(int n_dofs, int n, int n_steps, int substeps, double* x, d
 }}
 """
 
+_ERRORS = {1: "the compiled TFS step reported an error",
+           2: "the state is too stiff to step: more than {max} ROS2 steps would be needed for one period",
+           3: "the TFS state became non-finite (NaN or inf)"}
+
+
+class StepperError(RuntimeError):
+    """The stepper could not advance the state (too stiff, or non-finite); the message says which."""
+
 
 @functools.lru_cache(maxsize=None)
 def _compiled(n_primitives: int):
-    """ctypes handles ``{feedback: function}`` of the compiled step for N primitives, or None."""
-    funcs = {fb: ros2_step_function(n_primitives, feedback=fb) for fb in (True, False)}
-    stem = f"tfs_step_n{n_primitives}"
+    """ctypes handles ``{feedback: advance, ("rollout", feedback): rollout}`` for N primitives, or None."""
+    funcs = [ros2_step_function(n_primitives, feedback=fb) for fb in (True, False)]
+    stem = f"tfs_step3_n{n_primitives}"
     drivers = "".join(_DRIVER_C.format(header=f"{stem}.h", fname=f.name(), tag="fb" if fb else "free")
-                      for fb, f in funcs.items())
-    lib = compile_library(stem, list(funcs.values()), drivers, what="the TFS step")
+                      for f, fb in zip(funcs, (True, False)))
+    lib = compile_library(stem, funcs, drivers, what="the TFS step")
     if lib is None:
         return None
     handles = {}
     for fb in (True, False):
-        fn = getattr(lib, f"tfs_step_dofs_{'fb' if fb else 'free'}")
+        fn = getattr(lib, f"tfs_advance_{'fb' if fb else 'free'}")
         fn.restype = ctypes.c_int
-        fn.argtypes = [ctypes.c_int, ctypes.c_int] + [ctypes.c_void_p] * 10 + [ctypes.c_double] + [ctypes.c_void_p] * 3
+        fn.argtypes = ([ctypes.c_int, ctypes.c_int] + [ctypes.c_void_p] * 10 + [ctypes.c_double] * 4
+                       + [ctypes.c_longlong] + [ctypes.c_void_p] * 3)
         handles[fb] = fn
         ro = getattr(lib, f"tfs_rollout_{'fb' if fb else 'free'}")
         ro.restype = ctypes.c_int
-        ro.argtypes = [ctypes.c_int] * 4 + [ctypes.c_void_p] * 10 + [ctypes.c_double] + [ctypes.c_void_p] * 5
+        ro.argtypes = ([ctypes.c_int] * 3 + [ctypes.c_void_p] * 10 + [ctypes.c_double] * 4 + [ctypes.c_longlong]
+                       + [ctypes.c_void_p] * 5)
         handles["rollout", fb] = ro
     handles["lib"] = lib  # keep the library alive
     return handles
@@ -195,11 +292,23 @@ def _validated_rate(rate_hz: float) -> float:
     return rate
 
 
+def _positive(name: str, value) -> float:
+    v = float(value)
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return v
+
+
 class Stepper:
     """Workspace that advances D DOFs x N primitives by one control period per :meth:`step`.
 
     The stepper owns its state (``x``, ``v``: shape (D, N), displacement coordinates [rad], [rad/s]) and its
     configuration (``w`` (D, N), ``G`` (D,) [rad], per-DOF parameters). Nothing passed in is written to.
+
+    Every period is cut into ROS2 steps DOF by DOF, by the rule :func:`next_step_s` and the error controller
+    :func:`control_step`: no step is longer than ``max_step_s``, and a step whose local error estimate exceeds
+    ``tolerance_rad`` is retried shorter.
+    The samples are then those of the converged solution of the ODE at every control rate (module docstring).
 
     Parameters
     ----------
@@ -208,12 +317,19 @@ class Stepper:
     params : TFSParams
         Parameters shared by all DOFs (per-DOF values can be set with :meth:`configure`).
     rate_hz : float
-        Control rate; the step is h = 1 / rate_hz [s].
+        Control rate; the period is h = 1 / rate_hz [s].
     backend : {"auto", "compiled", "casadi"}
         "auto" compiles the step once (cached) and falls back to CasADi evaluation without a C compiler.
+    max_step_s : float
+        Longest ROS2 step [s] (default :data:`DEFAULT_MAX_STEP_S`).
+    tolerance_rad : float
+        Bound on each step's local error estimate in the plan [rad] (default :data:`DEFAULT_TOLERANCE_RAD`);
+        ``math.inf`` turns the error control off: every stretch is cut into equal steps of at most ``max_step_s``
+        (the fixed-step scheme, for convergence-order tests).
     """
 
-    def __init__(self, n_dofs: int, params: TFSParams, *, rate_hz: float, backend: str = "auto") -> None:
+    def __init__(self, n_dofs: int, params: TFSParams, *, rate_hz: float, backend: str = "auto",
+                 max_step_s: float = DEFAULT_MAX_STEP_S, tolerance_rad: float = DEFAULT_TOLERANCE_RAD) -> None:
         if isinstance(n_dofs, bool) or not isinstance(n_dofs, (int, np.integer)) or n_dofs < 1:
             raise ValueError(f"n_dofs must be a positive integer, got {n_dofs!r}")
         if backend not in ("auto", "compiled", "casadi"):
@@ -222,6 +338,10 @@ class Stepper:
         self.n_primitives = params.n_primitives
         self.rate_hz = _validated_rate(rate_hz)
         self.h = 1.0 / self.rate_hz
+        self.max_step_s = _positive("max_step_s", max_step_s)
+        self.tolerance_rad = float(tolerance_rad)
+        if not self.tolerance_rad > 0:  # inf: no error control, fixed steps of max_step_s (convergence tests)
+            raise ValueError(f"tolerance_rad must be > 0 (inf: fixed steps of max_step_s), got {tolerance_rad!r}")
         D, N = self.n_dofs, self.n_primitives
         self.x = np.zeros((D, N))
         self.v = np.zeros((D, N))
@@ -279,22 +399,33 @@ class Stepper:
         self._observe()
 
     # -- stepping -----------------------------------------------------------------------------------------------
-    def step(self, theta_R=None) -> None:
-        """Advance one period h. ``theta_R`` (D,) [rad, displacement coordinates] is the realised angle held
-        over the period; None means unperturbed (theta_R = theta throughout)."""
+    def _check(self, rc: int) -> None:
+        if rc:
+            raise StepperError(_ERRORS.get(rc, "compiled TFS step failed").format(max=MAX_STEPS_PER_CALL))
+
+    def step(self, theta_R=None, *, h_s: float | None = None) -> None:
+        """Advance one period h (or ``h_s`` [s], e.g. to a switch instant inside the period).
+
+        ``theta_R`` (D,) [rad, displacement coordinates] is the realised angle held over the period; None means
+        unperturbed (theta_R = theta throughout).
+        """
         feedback = theta_R is not None
         if feedback:
             self._theta_R[...] = theta_R
+        h = self.h if h_s is None else float(h_s)
+        if not (h >= 0 and math.isfinite(h)):
+            raise ValueError(f"h_s must be a finite duration >= 0 [s], got {h_s!r}")
         if self._handles is not None:
-            rc = self._handles[feedback](self.n_dofs, self.n_primitives, *self._ptrs, self.h, *self._out_ptrs)
-            if rc:
-                raise RuntimeError("compiled TFS step failed")
+            self._check(self._handles[feedback](self.n_dofs, self.n_primitives, *self._ptrs, h, self.max_step_s,
+                                                self.tolerance_rad, MIN_STEP_S,
+                                                MAX_STEPS_PER_CALL, *self._out_ptrs))
         else:
-            self._step_casadi(feedback)
+            self._advance_casadi(feedback, h)
 
     def run(self, n_steps: int, *, substeps: int = 1, theta_R=None, record_state: bool = False) -> dict:
-        """Advance ``n_steps`` periods (each split into ``substeps`` ROS2 steps) and record the plan.
+        """Advance ``n_steps`` periods and record the plan after each.
 
+        ``substeps``: at least this many ROS2 steps per period (the stepping rule may take more).
         ``theta_R``: None (unperturbed) or an array (n_steps, D) [rad, displacement coordinates] held over each
         period. Returns ``theta``, ``theta_dot``, ``theta_ddot`` of shape (n_steps + 1, D) (row 0: now) and,
         with ``record_state``, ``x`` and ``v`` of shape (n_steps + 1, D, N).
@@ -315,55 +446,72 @@ class Stepper:
         if record_state:
             xs, vs = np.empty((n_steps + 1, D, N)), np.empty((n_steps + 1, D, N))
             xs[0], vs[0] = self.x, self.v
+        max_step = min(self.max_step_s, self.h / substeps)
         if self._handles is not None and n_steps > 0:
             ptr = lambda a: None if a is None else a.ctypes.data  # noqa: E731
-            rc = self._handles["rollout", feedback](
-                D, N, n_steps, substeps, self._ptrs[0], self._ptrs[1], self._ptrs[2], self._ptrs[3],
-                seq.ctypes.data, *self._ptrs[5:], self.h, ptr(xs), ptr(vs),
-                out["theta"].ctypes.data, out["theta_dot"].ctypes.data, out["theta_ddot"].ctypes.data)
-            if rc:
-                raise RuntimeError("compiled TFS rollout failed")
+            self._check(self._handles["rollout", feedback](
+                D, N, n_steps, self._ptrs[0], self._ptrs[1], self._ptrs[2], self._ptrs[3],
+                seq.ctypes.data, *self._ptrs[5:], self.h, max_step, self.tolerance_rad,
+                MIN_STEP_S, MAX_STEPS_PER_CALL,
+                ptr(xs), ptr(vs), out["theta"].ctypes.data, out["theta_dot"].ctypes.data,
+                out["theta_ddot"].ctypes.data))
             self.theta[...], self.theta_dot[...], self.theta_ddot[...] = (out[k][-1] for k in
                                                                          ("theta", "theta_dot", "theta_ddot"))
         else:
-            h = self.h
-            self.h = h / substeps
-            try:
-                for k in range(n_steps):
-                    for _ in range(substeps):
-                        if feedback:
-                            self._theta_R[...] = seq[k]
-                        self._step_casadi(feedback)
-                    out["theta"][k + 1], out["theta_dot"][k + 1], out["theta_ddot"][k + 1] = (
-                        self.theta, self.theta_dot, self.theta_ddot)
-                    if record_state:
-                        xs[k + 1], vs[k + 1] = self.x, self.v
-            finally:
-                self.h = h
+            for k in range(n_steps):
+                if feedback:
+                    self._theta_R[...] = seq[k]
+                self._advance_casadi(feedback, self.h, max_step)
+                out["theta"][k + 1], out["theta_dot"][k + 1], out["theta_ddot"][k + 1] = (
+                    self.theta, self.theta_dot, self.theta_ddot)
+                if record_state:
+                    xs[k + 1], vs[k + 1] = self.x, self.v
         if record_state:
             out["x"], out["v"] = xs, vs
         return out
 
-    def _step_casadi(self, feedback: bool) -> None:
+    def _advance_casadi(self, feedback: bool, h: float, max_step: float | None = None) -> None:
+        """The compiled driver's loop, evaluated through CasADi (the fallback without a C compiler)."""
         f = ros2_step_function(self.n_primitives, feedback=feedback)
+        max_step = self.max_step_s if max_step is None else max_step
         for d in range(self.n_dofs):
-            out = f(self.x[d], self.v[d], self.w[d], self.G[d], self._theta_R[d], self.tau[d], self.gamma[d],
-                    self.eps[d], self.beta[d], self.mu[d], self.h)
-            self.x[d] = np.asarray(out[0]).ravel()
-            self.v[d] = np.asarray(out[1]).ravel()
-            self.theta[d], self.theta_dot[d], self.theta_ddot[d] = (float(o) for o in out[2:])
+            args = (self.x[d], self.v[d], self.w[d], self.G[d], self._theta_R[d], self.tau[d], self.gamma[d],
+                    self.eps[d], self.beta[d], self.mu[d])
+            if not h > 0:
+                out = f(*args, 0.0)
+                self.theta[d], self.theta_dot[d], self.theta_ddot[d] = (float(o) for o in out[2:5])
+                continue
+            remaining, proposed, taken = h, max_step, 0
+            while remaining > 0:
+                hs, last = next_step_s(remaining, proposed, max_step_s=max_step)
+                out = f(*args, hs)
+                taken += 1
+                if taken > MAX_STEPS_PER_CALL:
+                    self._check(2)
+                err = float(out[5])
+                proposed = control_step(hs, err, self.tolerance_rad)
+                if not err <= self.tolerance_rad and hs > MIN_STEP_S:
+                    continue
+                xn, vn = np.asarray(out[0]).ravel(), np.asarray(out[1]).ravel()
+                if not (np.all(np.isfinite(xn)) and np.all(np.isfinite(vn))):
+                    self._check(3)
+                self.x[d], self.v[d] = xn, vn
+                self.theta[d], self.theta_dot[d], self.theta_ddot[d] = (float(o) for o in out[2:5])
+                args = (self.x[d], self.v[d]) + args[2:]
+                remaining = 0.0 if last else remaining - hs
 
     def _observe(self) -> None:
         """theta, theta' (eqs. 3-4) and theta'' at the current state (a zero-length step leaves x, v as they are)."""
         if self._handles is not None:
-            if self._handles[False](self.n_dofs, self.n_primitives, *self._ptrs, 0.0, *self._out_ptrs):
-                raise RuntimeError("compiled TFS step failed")
+            self._check(self._handles[False](self.n_dofs, self.n_primitives, *self._ptrs, 0.0, self.max_step_s,
+                                             self.tolerance_rad, MIN_STEP_S,
+                                             MAX_STEPS_PER_CALL, *self._out_ptrs))
             return
         f = ros2_step_function(self.n_primitives, feedback=False)
         for d in range(self.n_dofs):
             out = f(self.x[d], self.v[d], self.w[d], self.G[d], 0.0, self.tau[d], self.gamma[d], self.eps[d],
                     self.beta[d], self.mu[d], 0.0)
-            self.theta[d], self.theta_dot[d], self.theta_ddot[d] = (float(o) for o in out[2:])
+            self.theta[d], self.theta_dot[d], self.theta_ddot[d] = (float(o) for o in out[2:5])
 
 
 def _finite(name: str, a: np.ndarray) -> np.ndarray:
