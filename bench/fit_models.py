@@ -1,17 +1,28 @@
-"""Benchmark: fit and replay a movement model for every arm recording of the benchmark set.
+"""Benchmark: movement models of every arm recording of the benchmark set, judged as ODEs (bench/README.md).
 
 For each recording (all UE-ADL trials, every UI-PRMD Vicon m07-m10 file, correct and incorrect; see
-:func:`tfs.datasets.iter_arm_recordings`): fit :func:`tfs.model.fit_model`, replay it with the original timing,
-unperturbed, at the recording's rate (stepper substepped to >= 400 Hz), and take per DOF the RMSE / the DOF's
-range of motion in that recording. DOFs that do not move (range 0, e.g. ``m10_s05_e01``) have no relative
-error; they are counted as ``no_motion`` and must replay exactly (RMSE 0).
+:func:`tfs.datasets.arm_recording_files`): fit :func:`tfs.model.fit_model`, then per moving DOF the RMSE / the
+DOF's range of motion against the recording
 
-The same recordings are fitted with movement_primitives' DMP (``movement_primitives.dmp.DMP``, 20 weights
-per DOF, start and goal the recorded ones, open-loop rollout on the recording's grid) for comparison.
+- ``at_420hz``: the replay at the robot's 420 Hz (samples at the recording's instants by cubic Hermite
+  interpolation of the 420 Hz theta and theta', which the replay gives exactly at its own grid points);
+- ``converged``: the converged solution, CasADi cvodes per piece (rtol 1e-10, atol 1e-12,
+  :func:`tfs.driver.reference_chain`), at the recording's instants;
+
+and the rate consistency: the largest |theta(rate) - theta(converged)| on each rate's own grid, for 420 Hz on
+every model and for 100 Hz, 1 kHz and 10 kHz on every ``--rates-every``-th one.
+
+The same DOFs are fitted with movement_primitives' DMP (``movement_primitives.dmp.DMP``, one DMP per DOF with as
+many parameters as our model of that DOF: weights = ours - 3 for start, goal and duration), integrated with
+RK4 at 10 kHz (``int_dt = 1e-4``: converged) and sampled at the recording's instants. Noise: every
+``--noise-every``-th recording with 1 deg and 2 deg Gaussian noise added (seed 0), fitted and scored against the
+clean recording at 420 Hz. Kinect: every UI-PRMD Kinect angle file (30 Hz), fitted and scored against the recording
+at 420 Hz and converged. The size-accuracy trade-off: a subset fitted at several refinement tolerances and the
+DMP at several weight counts, plotted to ``--plot``.
 
 Usage::
 
-    python bench/fit_models.py [--data /work/shared/data] [--json] [--no-dmp] [--limit N] [--jobs N]
+    python bench/fit_models.py [--data ../shared/data] [--json] [--no-dmp] [--limit N] [--jobs N] [--plot PNG]
 """
 
 from __future__ import annotations
@@ -22,83 +33,194 @@ import os
 import sys
 import time
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from tfs.datasets import arm_recording_files, load_arm_recording
-from tfs.model import fit_model
-from tfs.recording import RecordingError
-from tfs.replay import relative_rmse, replay
+from tfs.datasets import arm_recording_files, load_arm_recording, load_ui_prmd
+from tfs.driver import ChainPiece, reference_chain
+from tfs.model import DEFAULT_FIT, fit_model, parameter_count
+from tfs.recording import Recording, RecordingError
+from tfs.replay import replay
 
 DEFAULT_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+ROBOT_RATE_HZ = 420.0
+CONSISTENCY_RATES_HZ = (100.0, 1000.0, 10000.0)
+NOISE_DEG = (1.0, 2.0)
+TRADEOFF_TOLERANCES = (0.03, 0.01, 0.003, 0.001)
+TRADEOFF_DMP_WEIGHTS = (10, 20, 50, 100, 200, 400)
+DMP_INT_DT_S = 1e-4
 
 
-def _stats(values: list) -> dict:
-    a = np.asarray(values, dtype=float) * 100.0
+def _stats(values) -> dict:
+    a = np.asarray([v for v in values if v == v], dtype=float) * 100.0
     if a.size == 0:
         return {"n": 0}
     return {"n": int(a.size), "median_pct": float(np.median(a)), "p95_pct": float(np.percentile(a, 95)),
             "worst_pct": float(a.max())}
 
 
-def _dmp_errors(rec) -> np.ndarray:
+def _chains(model):
+    for d in range(model.n_dofs):
+        yield d, [ChainPiece(p.t_start_s, p.goal, p.weights, p.params) for s in model.segments for p in s.pieces[d]]
+
+
+def _converged(model, t_s) -> np.ndarray:
+    return np.column_stack([reference_chain(c, theta0=model.start[d], v0=model.start_velocity[d], t_s=t_s)
+                            for d, c in _chains(model)])
+
+
+def _at_instants(plan, t_s) -> np.ndarray:
+    from scipy.interpolate import CubicHermiteSpline
+
+    t = np.minimum(t_s, plan.time_s[-1])
+    return np.column_stack([CubicHermiteSpline(plan.time_s, plan.theta[:, d], plan.theta_dot[:, d])(t)
+                            for d in range(plan.theta.shape[1])])
+
+
+def _rel(Q, P) -> np.ndarray:
+    rom = np.ptp(Q, axis=0)
+    rmse = np.sqrt(np.mean((P - Q) ** 2, axis=0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(rom > 0, rmse / np.where(rom > 0, rom, 1.0), np.nan)
+
+
+def _rate_gap_deg(model, rate_hz: float) -> float:
+    p = replay(model, rate_hz=rate_hz)
+    return float(np.rad2deg(np.max(np.abs(p.theta - _converged(model, p.time_s)))))
+
+
+def _score(rec, settings=DEFAULT_FIT, *, rates=False) -> dict:
+    """Fit one recording; its errors at 420 Hz and converged, its parameters, its rate consistency."""
+    t0 = time.perf_counter()
+    model = fit_model(rec, settings=settings, force=True)
+    fit_s = time.perf_counter() - t0
+    Q = rec.angles_rad
+    t_s = np.arange(Q.shape[0]) / model.rate_hz
+    fast = replay(model, rate_hz=ROBOT_RATE_HZ)
+    out = {"names": list(rec.joint_names), "fit_s": fit_s,
+           "at_420hz": _rel(Q, _at_instants(fast, t_s)).tolist(),
+           "converged": _rel(Q, _converged(model, t_s)).tolist(),
+           "params": parameter_count(model).tolist(),
+           "gap_420hz_deg": float(np.rad2deg(np.max(np.abs(fast.theta - _converged(model, fast.time_s)))))}
+    if rates:
+        out["gaps_deg"] = {f"{r:g}": _rate_gap_deg(model, r) for r in CONSISTENCY_RATES_HZ}
+    return out
+
+
+def _dmp_rel(Q, rate_hz: float, n_weights) -> list:
+    """RMSE / ROM of one DMP per DOF (n_weights[d] weights), converged rollout at the recording's instants."""
     from movement_primitives.dmp import DMP
 
-    Q = rec.angles_rad
     T = Q.shape[0]
-    dt = 1.0 / rec.rate_hz
-    t = np.arange(T) * dt
-    dmp = DMP(n_dims=Q.shape[1], execution_time=float(t[-1]), dt=dt, n_weights_per_dim=20)
-    dmp.imitate(t, Q)
-    dmp.configure(start_y=Q[0], goal_y=Q[-1])
-    _, Y = dmp.open_loop()
-    Y = np.asarray(Y)
-    if Y.shape[0] < T:  # pad with the last value if the rollout is one step short
-        Y = np.vstack([Y, np.repeat(Y[-1:], T - Y.shape[0], axis=0)])
-    return relative_rmse(Q, Y[:T])
+    t = np.arange(T) / rate_hz
+    out = []
+    for d in range(Q.shape[1]):
+        q = Q[:, d:d + 1]
+        if np.ptp(q) == 0:
+            out.append(float("nan"))
+            continue
+        dmp = DMP(n_dims=1, execution_time=float(t[-1]), dt=1.0 / rate_hz, n_weights_per_dim=int(n_weights[d]),
+                  int_dt=DMP_INT_DT_S)
+        dmp.imitate(t, q)
+        dmp.configure(start_y=q[0], goal_y=q[-1])
+        _, Y = dmp.open_loop()
+        Y = np.asarray(Y)[:T]
+        if Y.shape[0] < T:
+            Y = np.vstack([Y, np.repeat(Y[-1:], T - Y.shape[0], axis=0)])
+        out.append(float(_rel(q, Y)[0]))
+    return out
 
 
-def _ours(path: Path) -> dict:
-    """Fit and replay one recording (in a worker process): per-DOF relative errors, or the failure."""
+def _load(path: Path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return load_arm_recording(path) if "Kinect" not in path.parts else load_ui_prmd(path)
+
+
+def _task(job: dict) -> dict:
+    """One recording in a worker process: every measurement the job asks for, or the failure."""
+    path = Path(job["path"])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            rec = load_arm_recording(path)
+            rec = _load(path)
         except RecordingError as exc:  # m10_s05_e09_angles_inc holds a single frame
             return {"skipped": str(exc)}
-        t0 = time.perf_counter()
         try:
-            model = fit_model(rec)
-            plan = replay(model)
+            res = _score(rec, rates=job.get("rates", False))
+            if job.get("dmp"):
+                res["dmp"] = _dmp_rel(rec.angles_rad, rec.rate_hz, [max(1, n - 3) for n in res["params"]])
+            if job.get("noise"):
+                res["noise"] = {}
+                rng = np.random.default_rng(0)
+                for sd in NOISE_DEG:
+                    noisy = Recording.from_array(rec.angles_rad + rng.normal(0.0, np.deg2rad(sd), rec.angles_rad.shape),
+                                                 joint_names=rec.joint_names, rate_hz=rec.rate_hz, source="noisy")
+                    m = fit_model(noisy, force=True)
+                    p = _at_instants(replay(m, rate_hz=ROBOT_RATE_HZ), np.arange(rec.angles_rad.shape[0]) / m.rate_hz)
+                    rmse = np.sqrt(np.mean((p - rec.angles_rad) ** 2, axis=0))
+                    res["noise"][f"{sd:g}"] = {"rmse_deg": np.rad2deg(rmse).tolist(),
+                                               "max_abs_rad": float(np.max(np.abs(p)))}
+            if job.get("tradeoff"):
+                res["tradeoff"] = {}
+                for tol in TRADEOFF_TOLERANCES:
+                    s = _score(rec, replace(DEFAULT_FIT, refine_tolerance_rel=tol))
+                    res["tradeoff"][f"{tol:g}"] = {"params": s["params"], "converged": s["converged"]}
+                res["tradeoff_dmp"] = {str(n): _dmp_rel(rec.angles_rad, rec.rate_hz, [n] * rec.n_dofs)
+                                       for n in TRADEOFF_DMP_WEIGHTS}
         except Exception as exc:  # noqa: BLE001 - a benchmark records every failure
-            return {"failure": f"{type(exc).__name__}: {exc}", "time_s": time.perf_counter() - t0}
-        dt = time.perf_counter() - t0
-        err = relative_rmse(rec.angles_rad, plan.theta)
-        still = np.abs(plan.theta - rec.angles_rad).max(axis=0)
-    return {"names": list(rec.joint_names), "err": err.tolist(), "still": still.tolist(), "time_s": dt}
+            return {"failure": f"{type(exc).__name__}: {exc}"}
+    return res
 
 
-def _theirs(path: Path) -> dict:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        try:
-            rec = load_arm_recording(path)
-        except RecordingError as exc:
-            return {"skipped": str(exc)}
-        try:
-            return {"err": _dmp_errors(rec).tolist()}
-        except Exception as exc:  # noqa: BLE001
-            return {"failure": str(exc)}
-
-
-def _pool_map(fn, items, jobs: int):
+def _pool_map(fn, items, jobs: int, label: str):
+    t0 = time.perf_counter()
     if jobs <= 1:
-        return [fn(x) for x in items]
+        out = []
+        for i, x in enumerate(items):
+            out.append(fn(x))
+            _progress(label, i + 1, len(items), t0)
+        return out
     from concurrent.futures import ProcessPoolExecutor
 
     with ProcessPoolExecutor(max_workers=jobs) as ex:
-        return list(ex.map(fn, items, chunksize=4))
+        out = []
+        for i, r in enumerate(ex.map(fn, items, chunksize=2)):
+            out.append(r)
+            _progress(label, i + 1, len(items), t0)
+        return out
+
+
+def _progress(label: str, done: int, total: int, t0: float) -> None:
+    if done == total or done % 25 == 0:
+        print(f"  {label}: {done}/{total} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
+
+
+def _plot(path: str, ours: dict, dmp: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    for ax, key, title in ((axes[0], "median_pct", "median DOF"), (axes[1], "worst_pct", "worst DOF")):
+        for name, pts, style in (("tfs (refinement tolerance)", ours, "o-"), ("movement_primitives DMP", dmp, "s--")):
+            xs = [p["params_median"] for p in pts.values()]
+            ys = [p[key] for p in pts.values()]
+            ax.plot(xs, ys, style, label=name)
+            for lab, x, y in zip(pts, xs, ys):
+                ax.annotate(lab, (x, y), fontsize=7, textcoords="offset points", xytext=(3, 3))
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("parameters per DOF (median)")
+        ax.set_ylabel("RMSE / range of motion [%], converged")
+        ax.set_title(title)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -109,6 +231,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--limit", type=int, default=0, help="only the first N recordings (0: all)")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                     help="worker processes (default: the number of CPUs; 1: in this process)")
+    ap.add_argument("--rates-every", type=int, default=10, help="rate consistency at 100 Hz, 1 and 10 kHz on every "
+                                                                "N-th recording (420 Hz on all)")
+    ap.add_argument("--noise-every", type=int, default=1, help="noise runs on every N-th recording (0: none)")
+    ap.add_argument("--tradeoff-every", type=int, default=20, help="size-accuracy sweep on every N-th recording "
+                                                                   "(0: none)")
+    ap.add_argument("--no-kinect", action="store_true", help="skip the UI-PRMD Kinect files")
+    ap.add_argument("--plot", default="bench/fit_models_tradeoff.png", help="size-accuracy plot (PNG)")
     args = ap.parse_args(argv)
     root = Path(args.data)
     files = arm_recording_files(root)
@@ -118,67 +247,103 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bench/fit_models.py: no recordings under {root} (need ue-adl/ and ui-prmd/); pass --data DIR",
               file=sys.stderr)
         return 2
-    _ours(files[0])  # compiles the stepper into the cache once (a one-off), so the workers only load it
+    _task({"path": str(files[0])})  # compiles the stepper into the cache once (a one-off), so workers only load it
+
+    # 1. fit + replay of the whole set: the time a user waits
     t0 = time.perf_counter()
-    results = _pool_map(_ours, files, args.jobs)
+    plain = _pool_map(_task, [{"path": str(f)} for f in files], args.jobs, "fit + score")
     wall = time.perf_counter() - t0
 
-    ours: dict[str, list] = {}
-    failures, no_motion, worst = [], [], []
-    skipped = [r["skipped"] for r in results if "skipped" in r]  # the loader's message names the file
-    for f, res in zip(files, results):
+    # 2. the measurements around it
+    extra_jobs = [{"path": str(f), "rates": args.rates_every > 0 and i % args.rates_every == 0,
+                   "dmp": not args.no_dmp, "noise": args.noise_every > 0 and i % args.noise_every == 0,
+                   "tradeoff": args.tradeoff_every > 0 and i % args.tradeoff_every == 0}
+                  for i, f in enumerate(files)]
+    extra = _pool_map(_task, extra_jobs, args.jobs, "DMP, noise, rates, trade-off")
+
+    per = {"at_420hz": [], "converged": []}
+    per_ds = {}
+    params, gaps, failures, skipped, worst = [], [], [], [], []
+    rate_gaps = {f"{r:g}": [] for r in CONSISTENCY_RATES_HZ}
+    dmp, noise = [], {f"{s:g}": {"rmse_deg": [], "max_abs_rad": []} for s in NOISE_DEG}
+    trade = {f"{t:g}": {"params": [], "err": []} for t in TRADEOFF_TOLERANCES}
+    trade_dmp = {str(n): [] for n in TRADEOFF_DMP_WEIGHTS}
+    for f, res, ext in zip(files, plain, extra):
         rel = f.relative_to(root).as_posix()
-        ds = rel.split("/")[0]
         if "skipped" in res:
+            skipped.append(res["skipped"])
             continue
-        if "failure" in res:
-            failures.append(f"{rel}: {res['failure']}")
+        if "failure" in res or "failure" in ext:
+            failures.append(f"{rel}: {res.get('failure') or ext.get('failure')}")
             continue
-        for name, e, still in zip(res["names"], res["err"], res["still"]):
-            if np.isnan(e):
-                no_motion.append(f"{rel}:{name} (max |error| {still:.3g} rad)")
-                continue
-            ours.setdefault(ds, []).append(float(e))
-            worst.append((float(e), f"{rel}:{name}"))
-    all_ours = [e for v in ours.values() for e in v]
+        ds = rel.split("/")[0]
+        moving = [e == e for e in res["converged"]]
+        for k in per:
+            per[k].extend(e for e, mv in zip(res[k], moving) if mv)
+        per_ds.setdefault(ds, []).extend(e for e, mv in zip(res["converged"], moving) if mv)
+        params.extend(n for n, mv in zip(res["params"], moving) if mv)
+        gaps.append(res["gap_420hz_deg"])
+        worst.extend((e, f"{rel}:{n}") for e, n, mv in zip(res["converged"], res["names"], moving) if mv)
+        for r, g in ext.get("gaps_deg", {}).items():
+            rate_gaps[r].append(g)
+        dmp.extend(e for e, mv in zip(ext.get("dmp", []), moving) if mv)
+        for s, v in ext.get("noise", {}).items():
+            noise[s]["rmse_deg"].extend(e for e, mv in zip(v["rmse_deg"], moving) if mv)
+            noise[s]["max_abs_rad"].append(v["max_abs_rad"])
+        for t, v in ext.get("tradeoff", {}).items():
+            trade[t]["params"].extend(n for n, mv in zip(v["params"], moving) if mv)
+            trade[t]["err"].extend(e for e, mv in zip(v["converged"], moving) if mv)
+        for n, v in ext.get("tradeoff_dmp", {}).items():
+            trade_dmp[n].extend(e for e, mv in zip(v, moving) if mv)
+    p = np.asarray(params, dtype=float)
     result = {
         "recordings": len(files) - len(skipped),
         "skipped_files": skipped,
-        "dof_trials": len(all_ours),
-        "ours": {**_stats(all_ours), "per_dataset": {k: _stats(v) for k, v in sorted(ours.items())}},
+        "dof_trials": len(per["converged"]),
+        "ours": {"at_420hz": _stats(per["at_420hz"]), "converged": _stats(per["converged"]),
+                 "per_dataset_converged": {k: _stats(v) for k, v in sorted(per_ds.items())},
+                 "params_per_dof": {"median": float(np.median(p)), "p95": float(np.percentile(p, 95)),
+                                    "max": float(p.max())} if p.size else {}},
+        "rate_consistency_deg": {"420": float(max(gaps)) if gaps else None,
+                                 **{r: (float(max(v)) if v else None) for r, v in rate_gaps.items()},
+                                 "models_checked": {"420": len(gaps), **{r: len(v) for r, v in rate_gaps.items()}}},
         "failures": failures,
-        "no_motion_dofs": no_motion,
+        "worst_10": [f"{e * 100:.3f}% {name}" for e, name in sorted(worst)[-10:]],
         "total_time_s": wall,
         "jobs": args.jobs,
-        "cpu_time_s": float(sum(r.get("time_s", 0.0) for r in results)),
-        "worst_10": [f"{e * 100:.3f}% {name}" for e, name in sorted(worst)[-10:]],
+        "fit_cpu_time_s": float(sum(r.get("fit_s", 0.0) for r in plain)),
+        "noise": {s: {"median_rmse_deg": float(np.median(v["rmse_deg"])) if v["rmse_deg"] else None,
+                      "p95_rmse_deg": float(np.percentile(v["rmse_deg"], 95)) if v["rmse_deg"] else None,
+                      "max_abs_plan_rad": float(max(v["max_abs_rad"])) if v["max_abs_rad"] else None,
+                      "dof_trials": len(v["rmse_deg"])} for s, v in noise.items()},
     }
     if not args.no_dmp:
-        t1 = time.perf_counter()
-        theirs_res = _pool_map(_theirs, files, args.jobs)
-        theirs: dict[str, list] = {}
-        dmp_fail = []
-        for f, res in zip(files, theirs_res):
-            rel = f.relative_to(root).as_posix()
-            if "skipped" in res:
+        result["movement_primitives_dmp_same_params"] = _stats(dmp)
+    if any(v["err"] for v in trade.values()):
+        ours_pts = {t: {"params_median": float(np.median(v["params"])), **_stats(v["err"])}
+                    for t, v in trade.items() if v["err"]}
+        dmp_pts = {n: {"params_median": float(int(n) + 3), **_stats(v)} for n, v in trade_dmp.items() if v}
+        result["tradeoff"] = {"ours_by_refine_tolerance_rel": ours_pts, "dmp_by_weights": dmp_pts,
+                              "plot": args.plot}
+        _plot(args.plot, ours_pts, dmp_pts)
+    if not args.no_kinect:
+        kin = sorted(root.glob("ui-prmd/*/Kinect/Angles/*.txt.gz"))
+        if args.limit:
+            kin = kin[: args.limit]
+        kres = _pool_map(_task, [{"path": str(f)} for f in kin], args.jobs, "Kinect")
+        kk = {"at_420hz": [], "converged": []}
+        kfail, kworst = [], []
+        for f, r in zip(kin, kres):
+            if "failure" in r or "skipped" in r:
+                kfail.append(f"{f.name}: {r.get('failure') or r.get('skipped')}")
                 continue
-            if "failure" in res:
-                dmp_fail.append(f"{rel}: {res['failure']}")
-                continue
-            theirs.setdefault(rel.split("/")[0], []).extend(float(e) for e in res["err"] if not np.isnan(e))
-        all_theirs = [e for v in theirs.values() for e in v]
-        result["movement_primitives_dmp"] = {
-            **_stats(all_theirs),
-            "per_dataset": {k: _stats(v) for k, v in sorted(theirs.items())},
-            "failures": dmp_fail,
-            "total_time_s": time.perf_counter() - t1,
-        }
+            for k in kk:
+                kk[k].extend(e for e in r[k] if e == e)
+            kworst.extend((e, f"{f.name}:{n}") for e, n in zip(r["converged"], r["names"]) if e == e)
+        result["kinect"] = {"files": len(kin), "at_420hz": _stats(kk["at_420hz"]),
+                            "converged": _stats(kk["converged"]), "failures": kfail,
+                            "worst_3": [f"{e * 100:.2f}% {n}" for e, n in sorted(kworst)[-3:]]}
     print(json.dumps(result, indent=None if args.json else 1))
-    if not args.json and not args.no_dmp:
-        mp = result["movement_primitives_dmp"]
-        print("\nrelative RMSE / ROM      median      p95     worst", file=sys.stderr)
-        for name, s in (("tfs (ours)", result["ours"]), ("movement_primitives DMP", mp)):
-            print(f"{name:24s} {s['median_pct']:7.3f} % {s['p95_pct']:7.3f} % {s['worst_pct']:7.3f} %", file=sys.stderr)
     return 1 if failures else 0
 
 

@@ -83,11 +83,17 @@ from .driver import ChainPiece, run_chain
 from .stepper import StepperError
 from .learning import DEFAULT_RELATIVE_RIDGE, fit_constrained, primitive_regressors, savgol_velocity
 from .params import PAPER, ParameterError, TFSParams, settings_kwargs
+from .noise import SMOOTH_POLYORDER, noise_sigma_rad, smooth_to_noise
 from .recording import RecordingWarning, format_ranges
 from .segmentation import DEFAULT_SEGMENTATION, SegmentationSettings, segment
 
 __all__ = [
     "ModelError",
+    "FitError",
+    "FitWarning",
+    "fit_problems",
+    "chain_gain",
+    "parameter_count",
     "FitSettings",
     "DEFAULT_FIT",
     "Piece",
@@ -118,6 +124,14 @@ TIME_TOL_S = 1e-9
 
 class ModelError(ValueError):
     """A movement model (in memory or in a file) that is not valid; the message says where and what."""
+
+
+class FitError(ModelError):
+    """A fitted model that misses its recording by more than the documented bound (:func:`fit_problems`)."""
+
+
+class FitWarning(UserWarning):
+    """A fit that fails the check was kept on request (``force=True``)."""
 
 
 def _real(where: str, value, *, positive: bool = False, nonneg: bool = False) -> float:
@@ -187,6 +201,12 @@ class FitSettings:
         velocities are estimated on each side separately. 15 rad/s (860 deg/s) lies between the fastest real
         joint speed of the benchmark set (349 deg/s) and its jumps (25 deg in one 10 ms frame, 2420-2550 deg/s,
         UI-PRMD m08_s01); :data:`tfs.recording.SPIKE_SPEED_RAD_S` is the (higher) speed at which loading warns.
+    noise_floor_rad : float — a DOF whose estimated noise level is above this [rad] is fitted smoothed (0.05 deg:
+        above the quantisation of the benchmark's Vicon and UE-ADL angles, below any added sensor noise).
+    max_error_rel : float — the fit check's bound on a DOF's RMSE, relative to its range of motion [-] (or 3x its
+        noise level, whichever is larger).
+    range_margin_rel : float — how far, relative to its range of motion, a DOF's plan may leave the recorded
+        range before the fit check refuses it [-].
     """
 
     segmentation: SegmentationSettings = field(default=DEFAULT_SEGMENTATION)
@@ -207,13 +227,17 @@ class FitSettings:
     end_velocity_weight_s: float = 0.1
     sensitivity_weight: float = 0.03
     jump_speed_rad_s: float = 15.0
+    noise_floor_rad: float = math.radians(0.05)
+    max_error_rel: float = 0.05
+    range_margin_rel: float = 0.1
 
     def __post_init__(self) -> None:
         if not isinstance(self.segmentation, SegmentationSettings):
             raise ModelError(f"FitSettings.segmentation must be a SegmentationSettings, got "
                              f"{type(self.segmentation).__name__}")
         for name in ("eps_rel", "eps_floor_rad2", "max_bank_s", "min_split_s",
-                     "perturbation_gain_max", "max_weight_l1", "jump_speed_rad_s"):
+                     "perturbation_gain_max", "max_weight_l1", "jump_speed_rad_s", "noise_floor_rad",
+                     "max_error_rel", "range_margin_rel"):
             _real(f"FitSettings.{name}", getattr(self, name), positive=True)
         for name in ("velocity_weight_s", "ridge_rel", "end_weight", "sensitivity_weight", "end_velocity_weight_s", "refine_tolerance_rel", "refine_tolerance_abs_rad",
                      "scale_floor_rom_rel"):
@@ -561,6 +585,20 @@ class MovementModel:
         return replace(self, segments=segs, start_velocity=self.start_velocity / f)
 
 
+PARAMETERS_PER_PIECE_EXTRA = 4
+"""Numbers a piece stores besides its N weights: its goal, its start instant, its eps and its bank's time scale
+(tau, beta and mu are the base bank's, scaled together by one factor; gamma is the base's)."""
+
+
+def parameter_count(model: MovementModel) -> np.ndarray:
+    """The numbers each DOF of ``model`` is made of, shape (D,): per piece its N weights and
+    :data:`PARAMETERS_PER_PIECE_EXTRA` more, plus the DOF's start angle and start velocity. The base bank
+    (N, gamma, eps_rel, beta, mu, tau range) is shared by every model and not counted."""
+    N = model.params.n_primitives
+    return np.array([2 + sum(len(s.pieces[d]) for s in model.segments) * (N + PARAMETERS_PER_PIECE_EXTRA)
+                     for d in range(model.n_dofs)])
+
+
 def _replace_dof(s: Segment, d: int, dof: tuple, *, goal: float | None = None, start: float | None = None) -> Segment:
     pieces = list(s.pieces)
     pieces[d] = dof
@@ -633,7 +671,7 @@ def _chain(pieces, theta0: float, v0: float, rate_hz: float) -> np.ndarray:
 
 
 def _fit_dof(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings, v_start: float,
-             jumps: frozenset = frozenset()):
+             jumps: frozenset = frozenset(), *, noise_rad: float = 0.0):
     """Sequential fit of one DOF, checked for conditioning. Returns (pieces (k0, k1, goal, w, params), plan (T,)).
 
     Conditioning: a chain of short pieces with large weights can amplify a tiny change of its start state
@@ -647,7 +685,8 @@ def _fit_dof(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings
     tries = [(min_split_s * 2 ** k, c) for k in range(5) for c in ((0.0, cw, 3 * cw) if cw > 0 else (0.0,))]
     best = None
     for min_split_s, c in tries:
-        pieces, plan = _fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, jumps, c)
+        pieces, plan = _fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, jumps, c,
+                                     noise_rad=noise_rad)
         gain = 1.0 if len(pieces) <= 1 else chain_gain(pieces, float(q[0]), v_start, rate_hz, rom)
         if gain <= settings.perturbation_gain_max:
             return pieces, plan
@@ -682,10 +721,10 @@ def chain_gain(pieces, theta0: float, v0: float, rate_hz: float, rom_rad: float)
 
 
 def _fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, jumps=frozenset(),
-                  sensitivity: float = 0.0):
+                  sensitivity: float = 0.0, *, noise_rad: float = 0.0):
     plan = np.empty_like(q)
     rom = float(q.max() - q.min())
-    tol = max(settings.refine_tolerance_rel * rom, settings.refine_tolerance_abs_rad)
+    tol = max(settings.refine_tolerance_rel * rom, settings.refine_tolerance_abs_rad, noise_rad)
     min_split = max(2, int(round(min_split_s * rate_hz)))
 
     def fit_range(k0, k1, th, thd):
@@ -745,7 +784,7 @@ def stretch_velocity(Q, rate_hz: float, window_s: float, jumps) -> np.ndarray:
 
 
 def fit_model(recording, *, settings: FitSettings = DEFAULT_FIT, params: TFSParams = PAPER,
-              source: str | None = None) -> MovementModel:
+              source: str | None = None, force: bool = False) -> MovementModel:
     """Fit a multi-joint movement model to a recording (module docstring).
 
     Parameters
@@ -754,19 +793,30 @@ def fit_model(recording, *, settings: FitSettings = DEFAULT_FIT, params: TFSPara
     settings : FitSettings
     params : TFSParams — the base bank (paper's by default).
     source : str, optional — provenance path (default ``recording.source``).
+    force : bool — return a model that fails the fit check (:func:`fit_problems`) with a warning instead of
+        raising :class:`FitError`.
+
+    A DOF whose noise level (:func:`tfs.noise.noise_sigma_rad`) is above ``settings.noise_floor_rad`` is fitted
+    smoothed (:func:`tfs.noise.smooth_to_noise`), and its pieces are not split below the noise left.
 
     Returns
     -------
-    MovementModel — replaying it with :func:`tfs.replay.replay` at ``recording.rate_hz`` reproduces the fit.
+    MovementModel — its replay at any rate is the converged solution the fit matched to the recording.
     """
-    Q = np.asarray(recording.angles_rad, dtype=float)
-    # The median-step rate of float time stamps is off by round-off (99.99999999999991 Hz for 100 Hz files), which
-    # would change ceil(substep_rate / rate): the model keeps the rate rounded to 1e-9 relative.
+    raw = np.asarray(recording.angles_rad, dtype=float)
+    # The median-step rate of float time stamps is off by round-off (99.99999999999991 Hz for 100 Hz files): the
+    # model keeps the rate rounded to 1e-9 relative, so that piece instants are whole sample counts / rate.
     rate = float(recording.rate_hz)
     rate = float(np.round(rate, max(0, 9 - int(math.floor(math.log10(rate))))))
-    T, D = Q.shape
+    T, D = raw.shape
     seg_settings = settings.segmentation
     where = recording.source if source is None else source
+    sigma = noise_sigma_rad(raw) if T >= 4 else np.zeros(D)
+    Q = raw.copy()
+    windows = [1] * D
+    for d in range(D):
+        if sigma[d] > settings.noise_floor_rad:
+            Q[:, d], windows[d] = smooth_to_noise(raw[:, d], float(sigma[d]))
     jumps = find_jumps(Q, rate, settings.jump_speed_rad_s)
     if jumps.size:
         worst = np.abs(np.diff(Q, axis=0))[jumps]
@@ -782,9 +832,14 @@ def fit_model(recording, *, settings: FitSettings = DEFAULT_FIT, params: TFSPara
     seg = segment(Q, rate, seg_settings, theta_dot=Qd)
     v_start = Qd[0] if settings.use_start_velocity else np.zeros(D)
     jump_cuts = np.concatenate([jumps, jumps + 1]).astype(int)
-    per_dof = [_fit_dof(Q[:, d], Qd[:, d], np.union1d(seg.dof_boundaries[d], jump_cuts), rate, params, settings,
-                        float(v_start[d]), frozenset(int(k) for k in jumps))[0]
-               for d in range(D)]
+    # a piece that fits within the noise left in the signal is not split further
+    noise_left = [float(sigma[d]) * _smoothed_noise_gain(windows[d]) if sigma[d] > settings.noise_floor_rad else 0.0
+                  for d in range(D)]
+    fits = [_fit_dof(Q[:, d], Qd[:, d], np.union1d(seg.dof_boundaries[d], jump_cuts), rate, params, settings,
+                     float(v_start[d]), frozenset(int(k) for k in jumps), noise_rad=noise_left[d])
+            for d in range(D)]
+    per_dof = [f[0] for f in fits]
+    plan = np.column_stack([f[1] for f in fits])
     segments = []
     for b0, b1 in zip(seg.boundaries[:-1], seg.boundaries[1:]):
         pieces = []
@@ -794,14 +849,67 @@ def fit_model(recording, *, settings: FitSettings = DEFAULT_FIT, params: TFSPara
                                 for k0, k1, goal, w, p in per_dof[d] if b0 <= k0 < b1))
         segments.append(Segment(t_start_s=b0 / rate, duration_s=(b1 - b0) / rate, start=Q[b0], goal=Q[b1],
                                 pieces=tuple(pieces)))
+    rom = np.ptp(raw, axis=0)
+    rmse = np.sqrt(np.mean((plan - raw) ** 2, axis=0))
     provenance = {
         "source": str(recording.source if source is None else source),
         "sha256": recording.sha256(),
         "n_samples": int(T),
         "software": f"tfs {__version__}",
+        "noise_sigma_rad": [float(s) for s in sigma],
+        "smoothing_window_samples": [int(w) for w in windows],
+        "fit_rmse_rad": [float(e) for e in rmse],
     }
-    return MovementModel(joint_names=tuple(recording.joint_names), rate_hz=rate, start=Q[0], start_velocity=v_start,
-                         segments=tuple(segments), params=params, fit=settings, provenance=provenance)
+    model = MovementModel(joint_names=tuple(recording.joint_names), rate_hz=rate, start=Q[0], start_velocity=v_start,
+                          segments=tuple(segments), params=params, fit=settings, provenance=provenance)
+    problems = fit_problems(raw, plan, sigma, settings, joint_names=recording.joint_names,
+                            boundaries=seg.boundaries, rate_hz=rate)
+    if problems:
+        text = f"{where}: the fitted model does not reproduce its recording: " + "; ".join(problems)
+        if not force:
+            raise FitError(text + ". Check the recording (noise, gaps, artefacts) or the fit settings; pass "
+                           "force=True (tfs fit --force) to keep the model anyway")
+        warnings.warn(text + " (kept: force=True)", FitWarning, stacklevel=2)
+    return model
+
+
+def _smoothed_noise_gain(window: int) -> float:
+    """Standard deviation of white noise after the smoothing of :func:`tfs.noise.smooth_to_noise` [-]."""
+    if window <= 1:
+        return 1.0
+    from scipy.signal import savgol_coeffs
+
+    return float(np.sqrt(np.sum(savgol_coeffs(window, SMOOTH_POLYORDER) ** 2)))
+
+
+def fit_problems(recorded, plan, sigma_rad, settings: FitSettings, *, joint_names, boundaries, rate_hz) -> list:
+    """What is wrong with a fit, one message per DOF (empty: none), against the documented bounds.
+
+    A DOF fails when its plan misses the recording by an RMSE above ``max(max_error_rel * ROM, 3 sigma)`` (sigma:
+    its noise level) or leaves the recorded range by more than ``range_margin_rel * ROM + 3 sigma + 1 mrad``
+    (a divergent fit is caught here). recorded, plan: (T, D) [rad]; boundaries: segment cuts [samples].
+    """
+    out = []
+    rom = np.ptp(recorded, axis=0)
+    for d, name in enumerate(joint_names):
+        err = plan[:, d] - recorded[:, d]
+        if not np.all(np.isfinite(err)):
+            out.append(f"{name}: the plan is not finite")
+            continue
+        rmse = float(np.sqrt(np.mean(err ** 2)))
+        bound = max(settings.max_error_rel * float(rom[d]), 3.0 * float(sigma_rad[d]), 1e-6)
+        margin = settings.range_margin_rel * float(rom[d]) + 3.0 * float(sigma_rad[d]) + 1e-3
+        lo, hi = float(recorded[:, d].min()) - margin, float(recorded[:, d].max()) + margin
+        k = int(np.argmax(np.abs(err)))
+        seg = int(np.searchsorted(np.asarray(boundaries), k, side="right")) - 1
+        where = f"segment {max(seg, 0)} (t = {k / rate_hz:.2f} s)"
+        if rmse > bound:
+            pct = f"{100 * rmse / rom[d]:.2f} % of its range" if rom[d] > 0 else f"{rmse:.3g} rad"
+            out.append(f"{name}: RMSE {pct}, above the bound of {100 * settings.max_error_rel:g} % (worst in {where})")
+        elif plan[:, d].min() < lo or plan[:, d].max() > hi:
+            out.append(f"{name}: the plan leaves the recorded range [{lo:.3f}, {hi:.3f}] rad, reaching "
+                       f"{plan[k, d]:.3f} rad in {where}")
+    return out
 
 
 # ---------------------------------------------------------------------------------------------------------------

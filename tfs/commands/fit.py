@@ -17,23 +17,26 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--joints", default=None, help="comma-separated joint names to keep (default: all)")
     p.add_argument("--unit", default=None, choices=["rad", "deg"], help="angle unit of a CSV file (default rad)")
     p.add_argument("--rate", type=float, default=None, help="sampling rate [Hz] of a CSV without a time column")
+    p.add_argument("--force", action="store_true",
+                   help="write the model even if it misses its recording by more than the fit check allows")
     p.set_defaults(func=run)
     return p
 
 
 def run(args) -> int:
     from ..datasets import load_recording
-    from ..model import fit_model, save_model
+    from ..model import fit_model, parameter_count, save_model
     from ..replay import relative_rmse, replay
 
     joints = None if args.joints is None else [j.strip() for j in args.joints.split(",") if j.strip()]
     rec = load_recording(args.recording, format=args.format, rate_hz=args.rate, unit=args.unit, joints=joints)
-    model = fit_model(rec, source=str(args.recording))
+    model = fit_model(rec, source=str(args.recording), force=args.force)
     save_model(model, args.output)
     err = relative_rmse(rec.angles_rad, replay(model).theta)
     pieces = sum(len(dof) for s in model.segments for dof in s.pieces)
     print(f"{args.output}: {len(model.segments)} segments, {pieces} pieces, {model.n_dofs} DOFs, "
           f"{model.duration_s:.2f} s", file=sys.stdout)
-    for name, e in zip(model.joint_names, err):
-        print(f"  {name:28s} replay RMSE / range of motion = " + ("(no motion)" if e != e else f"{100 * e:.3f} %"))
+    for name, e, n in zip(model.joint_names, err, parameter_count(model)):
+        print(f"  {name:28s} replay RMSE / range of motion = " + ("(no motion)" if e != e else f"{100 * e:.3f} %")
+              + f", {n} parameters")
     return 0
