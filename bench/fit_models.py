@@ -214,6 +214,7 @@ def _plot(path: str, ours: dict, dmp: dict) -> None:
                 ax.annotate(lab, (x, y), fontsize=7, textcoords="offset points", xytext=(3, 3))
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel("parameters per DOF (median)")
         ax.set_ylabel("RMSE / range of motion [%], converged")
         ax.set_title(title)

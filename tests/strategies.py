@@ -44,3 +44,27 @@ params_sets = st.builds(
     tau_min=st.floats(5.0, 30.0),
     tau_max=st.floats(100.0, 2000.0),
 )
+
+
+@st.composite
+def fitted_pieces(draw, n: int = PAPER.n_primitives, max_weight_l1: float = 64.0):
+    """A piece as fits produce them (tfs.model): (params, G [rad], w (n,), v0 [rad/s]).
+
+    eps from the floor fits use (5e-9 rad^2) to 0.05, a bank time-scaled from 0.25 (pieces of 8 s) to 200 (one
+    10 ms sample of a jump), G within the piece's scale (|G| <= sqrt(eps / eps_rel)) or 0, signed weights with
+    sum 1 and sum |w| up to the fit's bound, and the plan's velocity at the switch as every v_i.
+    """
+    eps = 10.0 ** draw(st.floats(np.log10(5e-9), np.log10(0.05)))
+    speed = 10.0 ** draw(st.floats(np.log10(0.25), np.log10(200.0)))
+    params = TFSParams(n_primitives=n, eps=eps).time_scaled(speed)
+    scale = float(np.sqrt(eps / 0.005))
+    G = draw(st.one_of(st.just(0.0), st.floats(-1.0, 1.0, **finite).map(lambda u: u * scale)))
+    l1 = draw(st.floats(1.0, max_weight_l1))
+    raw = np.array(draw(st.lists(st.floats(-1.0, 1.0, **finite), min_size=n, max_size=n)))
+    w = raw - raw.mean()
+    if np.abs(w).sum() > 0:
+        w *= (l1 - 1.0) / np.abs(w).sum()
+    w = w + 1.0 / n
+    w -= (w.sum() - 1.0) / n
+    v0 = draw(st.floats(-3.0, 3.0, **finite))
+    return params, float(G), w, float(v0)

@@ -93,3 +93,20 @@ def test_figure5_from_a_real_drinking_trial(tmp_path):
     assert fig.path.stat().st_size > 20_000
     assert len(fig.model.segments) == 4
     assert np.all(fig.relative_rmse < 0.005)
+
+
+def test_fit_that_fails_its_check_exits_1_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    from dataclasses import replace
+
+    import tfs.model as M
+
+    monkeypatch.setitem(M.fit_model.__kwdefaults__, "settings", replace(M.DEFAULT_FIT, max_error_rel=1e-7))
+    out = tmp_path / "m.json"
+    with pytest.warns(M.FitWarning):
+        assert main(["fit", str(bundled("ADL007DR2angles.csv")), "-o", str(out), "--force"]) == 0
+    assert out.exists()
+    out.unlink()
+    assert main(["fit", str(bundled("ADL007DR2angles.csv")), "-o", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert not out.exists()
+    assert "right_shoulder_flexion: RMSE" in err and "segment" in err and "--force" in err

@@ -1,13 +1,15 @@
 """Movement models: fit from bundled real recordings, modification, JSON files (paper §2.2, §3.4, §4)."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from tfs import __version__
 from tfs.datasets import bundled, iter_arm_recordings, load_recording
-from tfs.model import (DEFAULT_FIT, MODEL_FORMAT, MODEL_VERSION, ModelError, Piece, _fit_dof_once, find_jumps,
+from tfs.model import (DEFAULT_FIT, MODEL_FORMAT, MODEL_VERSION, FitError, FitWarning, ModelError, Piece, _fit_dof_once,
+                       find_jumps, parameter_count,
                        fit_model, load_model, model_to_dict, piece_params, save_model, stretch_velocity)
 from tfs.params import PAPER
 from tfs.recording import Recording, RecordingWarning
@@ -275,7 +277,7 @@ def test_a_one_sample_jump_is_crossed_within_that_sample(drinking):
 def test_without_the_jump_piece_the_step_is_smeared(drinking):
     """The same step with the detection switched off (threshold above the step's speed) is fitted worse: the
     jump piece is what makes the previous test pass."""
-    from dataclasses import replace
+
 
     rec, _ = drinking
     stepped = _with_step(rec, 2, 250, np.radians(25.0))
@@ -300,7 +302,7 @@ def test_velocity_is_not_smeared_across_a_jump(drinking):
 
 def test_refinement_never_fits_a_range_worse_than_one_piece(drinking):
     """A split is kept only when the two halves fit the range better than the single piece."""
-    from dataclasses import replace
+
 
     rec, _ = drinking
     q = rec.angles_rad[:300, 3]
@@ -335,3 +337,43 @@ def test_ill_conditioned_chains_are_refitted_without_losing_accuracy(shared_data
     chain = [ChainPiece(p.t_start_s, p.goal, p.weights, p.params) for s in model.segments for p in s.pieces[d]]
     ref = reference_chain(chain, theta0=model.start[d], v0=model.start_velocity[d], t_s=fast.time_s)
     assert np.max(np.abs(fast.theta[:, d] - ref)) <= RATE_CONSISTENCY_RAD
+
+@pytest.mark.parametrize("sigma_deg", [1.0, 2.0])
+def test_noisy_recording_fits_within_its_noise(drinking, sigma_deg):
+    """The bundled trial with Gaussian sensor noise (seeded): the model is within the noise of the clean movement
+    for the median DOF, at the robot's rate too, and never leaves the movement's range."""
+    rec, _ = drinking
+    sigma = np.deg2rad(sigma_deg)
+    rng = np.random.default_rng(0)
+    noisy = Recording.from_array(rec.angles_rad + rng.normal(0.0, sigma, rec.angles_rad.shape),
+                                 joint_names=rec.joint_names, rate_hz=rec.rate_hz, source="noisy")
+    m = fit_model(noisy)
+    assert np.all(np.array(m.provenance["noise_sigma_rad"]) > 0.5 * sigma)  # the level is found
+    plan = replay(m).theta
+    assert np.median(np.sqrt(np.mean((plan - rec.angles_rad) ** 2, axis=0))) <= sigma
+    fast = replay(m, rate_hz=420.0).theta
+    lo, hi = rec.angles_rad.min(axis=0), rec.angles_rad.max(axis=0)
+    assert np.all(fast >= lo - 5 * sigma) and np.all(fast <= hi + 5 * sigma)
+
+
+def test_a_fit_beyond_its_bound_is_refused_unless_forced(drinking):
+    rec, _ = drinking
+    strict = replace(DEFAULT_FIT, max_error_rel=1e-7)
+    with pytest.raises(FitError, match=r"right_shoulder_flexion: RMSE [0-9.]+ % of its range.*segment \d"):
+        fit_model(rec, settings=strict)
+    with pytest.warns(FitWarning, match="kept"):
+        m = fit_model(rec, settings=strict, force=True)
+    assert len(m.segments) == 4
+
+
+def test_clean_recordings_are_not_smoothed(drinking):
+    _, m = drinking
+    assert m.provenance["smoothing_window_samples"] == [1] * m.n_dofs
+    assert max(m.provenance["noise_sigma_rad"]) < DEFAULT_FIT.noise_floor_rad
+
+
+def test_parameter_count_is_what_the_model_stores(drinking):
+    _, m = drinking
+    N = m.params.n_primitives
+    pieces = [sum(len(s.pieces[d]) for s in m.segments) for d in range(m.n_dofs)]
+    np.testing.assert_array_equal(parameter_count(m), [2 + k * (N + 4) for k in pieces])

@@ -7,7 +7,7 @@ from hypothesis import example, given, strategies as st
 from tfs.datasets import bundled, load_recording
 from tfs.model import MovementModel, Piece, Segment, fit_model
 from tfs.params import PAPER
-from tfs.replay import Planner, ReplayError, relative_rmse, replay, shape_correlation
+from tfs.replay import DEFAULT_TOLERANCE_RAD, Planner, ReplayError, relative_rmse, replay, shape_correlation
 
 ATOL_SAME_MATH = 1e-12  # one stepping code, two drivers (compiled chunks vs per-tick planner)
 
@@ -181,3 +181,69 @@ def test_shape_correlation():
     assert shape_correlation(x, 3 * x + 1) == pytest.approx(1.0)
     assert shape_correlation(x, -x) == pytest.approx(-1.0)
     assert shape_correlation(np.zeros(5), np.zeros(5)) == 1.0
+
+
+RATE_CONSISTENCY_RAD = np.deg2rad(0.01)
+"""Any rate's replay and the converged solution (cvodes per piece) agree to 0.01 deg."""
+
+ATOL_TWO_CUTS_RAD = 1e-5
+"""The planner cuts a period at every DOF's switch instants, the per-DOF replay only at the DOF's own: the same
+converged solution stepped in other steps (local tolerance 1e-7 rad, chain gain <= 100)."""
+
+
+def _converged(model, t_s):
+    from tfs.driver import ChainPiece, reference_chain
+
+    return np.column_stack([
+        reference_chain([ChainPiece(p.t_start_s, p.goal, p.weights, p.params) for s in model.segments
+                         for p in s.pieces[d]], theta0=model.start[d], v0=model.start_velocity[d], t_s=t_s)
+        for d in range(model.n_dofs)])
+
+
+@pytest.mark.parametrize("rate_hz", [100.0, 420.0, 1050.0, 4000.0])
+def test_every_rate_replays_the_converged_solution(drinking, rate_hz):
+    """On the grid and off it (420 and 1050 Hz put switch instants between samples), the same movement."""
+    _, m = drinking
+    plan = replay(m, rate_hz=rate_hz)
+    assert np.max(np.abs(plan.theta - _converged(m, plan.time_s))) <= RATE_CONSISTENCY_RAD
+
+
+def test_planner_off_the_grid_agrees_with_replay(drinking):
+    """The robot loop's planner at 420 Hz (switches inside periods) and the replay at 420 Hz."""
+    _, m = drinking
+    plan = replay(m, rate_hz=420.0)
+    p = Planner(m, rate_hz=420.0)
+    rows = [p.theta] + [p.step(None)[0] for _ in range(plan.time_s.size - 1)]
+    np.testing.assert_allclose(np.array(rows), plan.theta, atol=ATOL_TWO_CUTS_RAD)
+    for d in range(m.n_dofs):
+        np.testing.assert_allclose(p._switches[d], plan.switch_times_s[d], atol=1e-12)
+
+
+@pytest.mark.parametrize("rate_hz", [100.0, 420.0])
+def test_triggered_without_perturbation_switches_as_timed(drinking, rate_hz):
+    """Unperturbed, and with a robot that tracks within the tolerance, the triggered policy is the timed one."""
+    _, m = drinking
+    n = int(round(m.duration_s * rate_hz))
+    timed = replay(m, rate_hz=rate_hz)
+    trig = replay(m, rate_hz=rate_hz, policy="triggered", duration_s=m.duration_s)
+    np.testing.assert_allclose(trig.theta, timed.theta, atol=ATOL_TWO_CUTS_RAD)
+    for a, b in zip(trig.switch_times_s, timed.switch_times_s):
+        np.testing.assert_allclose(a, b, atol=1e-12)
+    lagging = replay(m, rate_hz=rate_hz, policy="triggered", duration_s=m.duration_s,
+                     theta_R=lambda t, s: s.theta - 0.5 * DEFAULT_TOLERANCE_RAD)
+    assert lagging.theta.shape == (n + 1, m.n_dofs)
+    for a, b in zip(lagging.switch_times_s, timed.switch_times_s):
+        np.testing.assert_allclose(a, b, atol=1e-12)
+
+
+def test_triggered_waits_for_a_held_robot(drinking):
+    """A robot held at the start posture for 1 s: the timed plan moves on to its later sub-goals, the triggered one
+    hands over only once the robot is back within the tolerance, later by about the hold."""
+    _, m = drinking
+    held = lambda t, s: m.start if t < 1.0 else None  # noqa: E731
+    trig = replay(m, policy="triggered", theta_R=held, duration_s=m.duration_s + 3.0)
+    timed = replay(m, theta_R=held, duration_s=m.duration_s + 3.0)
+    first_t = [s[0] for s in trig.switch_times_s if len(s)]
+    first_timed = [s[0] for s in timed.switch_times_s if len(s)]
+    assert min(first_t) >= min(first_timed)
+    assert np.all(np.isfinite(trig.theta)) and np.max(np.abs(trig.theta[-1] - m.goal)) < 0.05
