@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import platform
 import sys
 import time
@@ -29,8 +30,10 @@ def _best_of(fn, repeats: int) -> float:
     return best
 
 
-def tick_us(n_dofs: int, *, ticks: int = 20000, feedback: bool = False) -> float:
-    st = Stepper(n_dofs, PAPER, rate_hz=420.0)
+def tick_us(n_dofs: int, *, ticks: int = 20000, feedback: bool = False, one_step: bool = False) -> float:
+    """µs per 420 Hz tick: the stepper's rule (converged), or one fixed ROS2 step per tick (``one_step``)."""
+    fixed = {"max_step_s": 1.0, "tolerance_rad": math.inf} if one_step else {}
+    st = Stepper(n_dofs, PAPER, rate_hz=420.0, **fixed)
     rng = np.random.default_rng(0)
     st.configure(G=rng.uniform(-1.5, 1.5, n_dofs), w=rng.dirichlet(np.ones(20), size=n_dofs))
     theta_R = np.zeros(n_dofs) if feedback else None
@@ -43,9 +46,10 @@ def tick_us(n_dofs: int, *, ticks: int = 20000, feedback: bool = False) -> float
     return _best_of(loop, 3) / ticks * 1e6
 
 
-def stepper_error(rate_hz: float) -> float:
+def stepper_error(rate_hz: float, *, one_step: bool = False) -> float:
     w = np.full(20, 1 / 20)
-    st = Stepper(1, PAPER, rate_hz=rate_hz)
+    fixed = {"max_step_s": 1.0, "tolerance_rad": math.inf} if one_step else {}
+    st = Stepper(1, PAPER, rate_hz=rate_hz, **fixed)
     st.configure(G=[1.0], w=w[None, :])
     theta = st.run(int(round(3.0 * rate_hz)))["theta"][:, 0]
     ref = reference_rollout(PAPER, G=1.0, w=w, t_s=np.arange(theta.size) / rate_hz, rtol=1e-11, atol=1e-13)
@@ -89,9 +93,11 @@ def main(argv=None) -> int:
         "tick_us_1dof": tick_us(1),
         "tick_us_36dof": tick_us(36),
         "tick_us_36dof_feedback": tick_us(36, feedback=True),
+        "tick_us_36dof_one_step": tick_us(36, one_step=True),
         "stepper_backend": Stepper(1, PAPER, rate_hz=420).backend,
         "stepper_error_420hz_rad": stepper_error(420.0),
         "stepper_error_vs_rate_rad": {f"{r:g}": stepper_error(r) for r in rates},
+        "one_step_error_vs_rate_rad": {f"{r:g}": stepper_error(r, one_step=True) for r in rates},
         "fit_ms_4dof_10s": fit_ms_4dof_10s("batch"),
         "rls_fit_ms_4dof_10s": fit_ms_4dof_10s("rls"),
         "fig2_elbow_rel_rmse": fig2_elbow_rel_rmse(),

@@ -183,7 +183,7 @@ def stage_model(report: Report, figdir: Path, rec, params: TFSParams, *, out_dir
     def work():
         m = fit_model(rec, params=params) if given is None else given
         save_model(m, out_dir / "model.json")
-        return m, replay(m, rate_hz=rec.rate_hz)
+        return m, replay(m)  # at the model's rate, as Figure 5
 
     res, fail = run_stage("fit model" if given is None else "replay model", work)
     if fail:
@@ -197,8 +197,10 @@ def stage_model(report: Report, figdir: Path, rec, params: TFSParams, *, out_dir
     rom = np.ptp(rec.angles_rad, axis=0)
     sec.text(f"{len(model.segments)} segments cut at zero-velocity points of the whole movement, {n_pieces} "
              f"per-DOF pieces (sub-goals), {params.n_primitives} primitives each. Replayed with the original timing "
-             "and compared with the recording sample by sample; RMSE relative to each DOF's range of motion in the "
-             "recording. Model file: model.json.")
+             f"at {model.rate_hz:g} Hz (the recording's rate; the same replay as Figure 5: the converged solution of "
+             "the model's ODE, which every rate reproduces, the robot's 420 Hz included) and compared with the "
+             "recording sample by sample; RMSE relative to each DOF's range of motion in the recording. Model file: "
+             "model.json.")
     rows = []
     for k, seg in enumerate(model.segments):
         m = (t_rec[:T] >= seg.t_start_s - 1e-9) & (t_rec[:T] <= seg.t_end_s + 1e-9)

@@ -33,34 +33,22 @@ Fitting (:func:`fit_model`), per DOF, piece after piece, with the *replay's* ini
   bank time-scaled to it, so the plan crosses it between the two samples as the recording does; the velocity is
   estimated on each side separately (:func:`stretch_velocity`), and fitting warns with the rows.
 
-Measured (every 4th benchmark recording, 716 DOF-trials, relative RMSE of the fit / ROM; median, p95, worst):
-
-=============================================================  ========  =======  =======
-variant                                                         median    p95      worst
-=============================================================  ========  =======  =======
-sub-goals at turning points, velocity target (paper), eps fixed  fails (G ~ 0 pieces, tens of %)
-same, eps = 0.005 G^2                                           0.19 %    10.3 %   56.6 %
-position + velocity target, a = 0.02 s                          0.064 %   6.9 %    53.2 %
-+ bank time-scaled beyond 2 s                                   0.063 %   2.4 %    14.6 %
-+ sub-goals at near-rests (|theta'| < 10 % of peak)             0.040 %   0.85 %   10.0 %
-+ refinement, tolerance 0.3 %, split >= 0.03 s (default)        0.037 %   0.17 %   2.4 %
-time-scaling short pieces too (to 0.3 s): worse tail            0.037 %   0.15 %   4.2 %
-=============================================================  ========  =======  =======
-
-Conditioning: with 0.03 s pieces a chain can amplify a 1e-6 rad change of its start to 1e4 rad (ADL005DL3, left
-shoulder abduction: 1615 % replay error although the fit itself was 0.05 %). The amplification runs through the
-exit velocities: each piece's 2x2 map of (theta, theta') from its start to its end had entries d theta'_end /
-d theta'_start of -9 to -12 (signed weights), and their product over 17 pieces reached 1e5-1e7 (UI-PRMD
-m08_s05_e05, elbow). :func:`_fit_dof` replays the fitted chain from a perturbed start and, while the gain exceeds
-``perturbation_gain_max``, refits: first with rows that pull every piece's exit-velocity sensitivities towards 0
-(``sensitivity_weight``, then 3x), then with twice the shortest split, and so on. Lengthening alone (the former
-rule) cost accuracy on small DOFs: m08_s05_e05 elbow 4.0 %, ADL004CL5 left rotation 3.8 %; with the
-sensitivity rows 0.14 % and 0.12 %. Weights 0.01-0.05 give the same tail on the hard cases; 1 is too strong.
-
-Full benchmark set (719 recordings, 2856 moving DOFs; bench/fit_models.py), with the stability safeguards
-(``max_weight_l1``, ``stable_weights``): median 0.050 %, p95 0.21 %, worst 1.0 % (movement_primitives DMP,
-20 weights/DOF: 1.26 %, 4.1 %, 15.1 %). Before the jump pieces, the split check and the sensitivity refits:
-0.047 %, 0.25 %, 6.5 % (the worst ones the m08_s01 jumps).
+- **the ODE, not a discretisation**: the regressors are the stepper's converged solution
+  (:mod:`tfs.stepper`: error-controlled steps), and the replay samples the same solution at any rate with pieces
+  taking over at their exact instants (:mod:`tfs.driver`), so the fit's accuracy holds at the robot's 420 Hz
+  and against cvodes (bench/README.md has the figures and the measurements that chose the settings).
+- **conditioning** (:func:`chain_gain`): a chain of short pieces can amplify a perturbation of its start state
+  (and so every step's error, and the robot's tracking error); the gain is measured on the chain's replay from a
+  perturbed angle and velocity, and while it exceeds ``perturbation_gain_max`` the DOF is refitted: first with
+  rows that pull every piece's exit-velocity sensitivities towards 0 (``sensitivity_weight``, then 3x), then with
+  twice the shortest split, and so on; the best conditioned try is kept when none meets the bound. Near-rest
+  pieces of a DOF that moves far elsewhere amplify most (eps = 0.005 S^2 with a tiny S makes the gain explode
+  under a perturbation of the DOF's size): S is floored at ``scale_floor_rom_rel`` of the DOF's range.
+- **noise** (:mod:`tfs.noise`): a DOF whose estimated noise level exceeds ``noise_floor_rad`` is fitted smoothed
+  and its pieces are not split below the noise left in it.
+- **the fit check** (:func:`fit_problems`): a model whose plan misses its recording by more than
+  ``max_error_rel`` of a DOF's range (or 3x its noise) or leaves the recorded range raises :class:`FitError`
+  naming the DOF, the segment and the error (``force=True`` keeps it with a warning).
 
 Model files (:func:`save_model`, :func:`load_model`): JSON, ``{"format": "tfs-movement-model", "version": 1}``,
 the parameters, the fit settings, the segments and the provenance (source path, its sha256, software version).

@@ -1,4 +1,4 @@
-"""Fixed-rate stepping of the stiff TFS, and an adaptive reference solution.
+"""Stepping of the stiff TFS at any control rate, to its converged solution; and an adaptive reference solution.
 
 Why a special scheme: the v-equation of eq. (1) relaxes at rate ``tau_i * gain(x_i)``, about 2000 1/s for the
 fastest primitive near its goal and far more right after a goal switch to a tiny |G|. At 420 Hz that is
@@ -13,6 +13,15 @@ It is of order 2 for any matrix J and L-stable with the exact Jacobian, which is
 ``theta_R`` held over the step, ``J = blockdiag_i [[0, 1], [A_i, B_i]] + u w^T`` (u_i = d v_i'/d theta, the
 mu-coupling), so each linear solve costs O(N) with the Sherman-Morrison formula. An equilibrium of the field is
 an exact fixed point of the step (k1 = k2 = 0).
+
+A model is an ODE, whatever the rate it is run at: one ROS2 step per control period has an error that depends on
+the period (and a fit to such samples learns it), so each period is cut into as many steps as the solution
+needs. The embedded first-order solution y_n + h k1 gives the local error estimate h/2 (k1 + k2) for free; its
+effect on the plan, ``sum_i |w_i| (|e_x_i| + h |e_v_i|)``, is kept below ``tolerance_rad`` (1e-7 rad), a step
+above it is retried shorter (:func:`control_step`), and no step is longer than ``max_step_s`` (5 ms)
+(:func:`next_step_s`). Chosen by measurement (bench/README.md): at 1e-7 rad the replay of a fitted model at any
+rate between 100 Hz and 10 kHz is the cvodes solution to 0.003 deg; at 1e-8 it costs 3x the steps.
+``tolerance_rad=math.inf`` gives the fixed-step scheme itself (for its convergence-order test).
 
 The step is *derived* from the one CasADi definition (:mod:`tfs.dynamics`): A_i, B_i and u_i are CasADi
 Jacobians of :func:`tfs.dynamics.primitive_rhs`, and the whole step is one SX graph. For speed the graph is
@@ -49,7 +58,7 @@ class StepperWarning(UserWarning):
     """The stepper runs on a slower fallback path."""
 
 
-DEFAULT_MAX_STEP_S = 1.0 / 1000.0
+DEFAULT_MAX_STEP_S = 1.0 / 200.0
 """Longest ROS2 step [s] the stepper takes, whatever the control period (module docstring: how it was chosen)."""
 
 DEFAULT_TOLERANCE_RAD = 1e-7
