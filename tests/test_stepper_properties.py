@@ -4,11 +4,12 @@ solution (cvodes) wherever the solution itself is well conditioned."""
 import math
 
 import numpy as np
-from hypothesis import example, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from tfs import PAPER
-from tfs.stepper import Stepper, reference_rollout
+from tfs.stepper import Stepper, StepperError, reference_rollout
+from proofs.tier2 import weights_locally_stable
 from strategies import finite, fitted_pieces
 
 ROBOT_RATE_HZ = 420.0
@@ -25,6 +26,12 @@ COMPARE_S = 1.0
 not always stable), where two solvers part after a while; they are compared over the first second, and the
 stepper is only required to stay finite after it."""
 
+ESCAPE_FACTOR = 10.0
+"""A held piece whose converged solution swings beyond this many times its own scale (|G| + |hold| + the scale
+sqrt(eps / 0.005) its eps was made for + 0.01 rad) is unstable for that hold (the fit checks the blocked robot at
+the piece's start only); there the solution itself runs away or swings wildly, the stepper must stay finite or
+refuse with a StepperError, never return inf or NaN, and a comparison with another solver means nothing."""
+
 
 @given(piece=fitted_pieces(), hold=st.floats(-1.5, 1.5, **finite), hold_s=st.floats(0.1, 12.0, **finite))
 @example(piece=(PAPER, 1.0, np.full(20, 0.05), 0.0), hold=0.0, hold_s=9.0)
@@ -40,14 +47,20 @@ def test_held_robot_stays_finite_and_converged(piece, hold, hold_s):
     st_.configure(G=[G], w=w[None, :])
     st_.reset(v=np.full((1, N), v0))
     n = int(round(hold_s * ROBOT_RATE_HZ))
-    out = st_.run(n, theta_R=np.full((n, 1), hold))
-    assert np.all(np.isfinite(out["theta"])) and np.all(np.isfinite(st_.x)) and np.all(np.isfinite(st_.v))
     m = min(n, int(COMPARE_S * ROBOT_RATE_HZ))
     ref = reference_rollout(params, G=G, w=w, t_s=np.arange(m + 1) / ROBOT_RATE_HZ, v0=np.full(N, v0),
-                            theta_R=hold)
-    if np.all(np.isfinite(ref["theta"])):
-        scale = 1.0 + float(np.max(np.abs(ref["theta"])))
-        assert np.max(np.abs(out["theta"][: m + 1, 0] - ref["theta"])) <= RTOL_REFERENCE * scale
+                            theta_R=hold)["theta"]
+    bound = ESCAPE_FACTOR * (abs(G) + abs(hold) + math.sqrt(params.eps / 0.005) + 0.01)
+    escapes = not np.all(np.isfinite(ref)) or np.max(np.abs(ref)) > bound
+    try:
+        out = st_.run(n, theta_R=np.full((n, 1), hold))
+    except StepperError as exc:
+        assert escapes, f"the stepper refused ({exc}) a solution that stays within {bound:.3g} rad"
+        return
+    assert np.all(np.isfinite(out["theta"])) and np.all(np.isfinite(st_.x)) and np.all(np.isfinite(st_.v))
+    if not escapes:
+        scale = 1.0 + float(np.max(np.abs(ref)))
+        assert np.max(np.abs(out["theta"][: m + 1, 0] - ref)) <= RTOL_REFERENCE * scale
 
 
 @given(piece=fitted_pieces(), amp=st.floats(0.0, 0.5, **finite), freq_hz=st.floats(0.1, 5.0, **finite))
@@ -55,6 +68,7 @@ def test_held_robot_stays_finite_and_converged(piece, hold, hold_s):
 def test_moving_robot_stays_finite(piece, amp, freq_hz):
     """theta_R that wanders around the plan (a robot that tracks badly), held over each period: finite."""
     params, G, w, v0 = piece
+    assume(weights_locally_stable(w, G, params))  # as the fit's safeguard leaves them
     N = params.n_primitives
     st_ = Stepper(1, params, rate_hz=ROBOT_RATE_HZ)
     st_.configure(G=[G], w=w[None, :])
