@@ -1,5 +1,7 @@
 """Replay of movement models: policies, continuity at switches, feedback, the incremental planner (paper §4)."""
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import example, given, strategies as st
@@ -174,6 +176,12 @@ def test_bad_options_are_refused(drinking):
         replay(m, theta_R=np.zeros((3, 4)))
     with pytest.raises(ReplayError, match="theta_R"):
         Planner(m).step([0.0, 1.0])
+    for rate in (0.5, 2e6):
+        with pytest.raises(ReplayError, match=re.escape(f"rate_hz={rate:g} cannot be served: the stepper runs between "
+                                                        "1 Hz and 1e+06 Hz")):
+            replay(m, rate_hz=rate)
+        with pytest.raises(ReplayError, match="cannot be served"):
+            Planner(m, rate_hz=rate)
 
 
 def test_shape_correlation():

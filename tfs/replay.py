@@ -33,7 +33,7 @@ from .model import MovementModel
 from .params import validate_rate_hz
 from .primitive import PlanState
 from .driver import ChainPiece, grid_position, period_events, run_chain
-from .stepper import Stepper, StepperError
+from .stepper import MAX_RATE_HZ, MIN_RATE_HZ, Stepper, StepperError
 
 __all__ = ["ReplayError", "Plan", "Planner", "replay", "relative_rmse", "shape_correlation", "POLICIES",
            "DEFAULT_TOLERANCE_RAD"]
@@ -80,7 +80,11 @@ def _substeps(substeps) -> int:
 
 
 def _rate(rate_hz, model: MovementModel) -> float:
-    return validate_rate_hz(model.rate_hz if rate_hz is None else rate_hz, error=ReplayError)
+    rate = validate_rate_hz(model.rate_hz if rate_hz is None else rate_hz, error=ReplayError)
+    if not MIN_RATE_HZ <= rate <= MAX_RATE_HZ:
+        raise ReplayError(f"rate_hz={rate:g} cannot be served: the stepper runs between {MIN_RATE_HZ:g} Hz and "
+                          f"{MAX_RATE_HZ:g} Hz (every rate in that range gives the same movement); pick one inside")
+    return rate
 
 
 def _served(fn, rate: float):
