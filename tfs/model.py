@@ -159,7 +159,7 @@ class FitSettings:
     eps_floor_rad2 : float — floor of eps [rad^2] (the shape of a 1 mrad move; G = 0 stays well defined).
     scale_floor_rom_rel : float — the scale S of eps = eps_rel * S^2 is at least this fraction of the DOF's range
         of motion: a near-rest piece of a DOF that moves far elsewhere keeps a gain that a perturbation of the
-        DOF's own size cannot blow up (measured below).
+        DOF's own size cannot blow up (module docstring, bench/README.md).
     max_bank_s : float — pieces longer than this run a bank time-scaled by max_bank_s / duration [s].
     velocity_weight_s : float — a in the target ||X w - dtheta||^2 + a^2 ||V w - theta'||^2 [s].
     ridge_rel : float — Tikhonov weight relative to the mean squared regressor.
@@ -167,8 +167,9 @@ class FitSettings:
     refine_tolerance_abs_rad : float — ... and > this [rad] (no refinement below sensor resolution).
     min_split_s : float — refinement never makes a piece shorter than this [s].
     use_start_velocity : bool — the first piece starts with the recorded velocity (else from rest).
-    perturbation_gain_max : float — the fit of a DOF is redone with twice ``min_split_s`` (up to 4 times) while
-        the fitted chain of pieces amplifies a perturbation of its start by more than this factor.
+    perturbation_gain_max : float — a DOF is refitted (sensitivity rows, then longer pieces) while its chain of
+        pieces amplifies a perturbation of its start state by more than this factor (:func:`chain_gain`); 100
+        keeps the stepper's 1e-7 rad local error below 0.01 deg at every rate (bench/README.md).
     max_weight_l1 : float — bound on sum |w_i| of every piece, enforced by raising the piece's ridge tenfold
         until it holds. Given the robot's tracking error e, the primitives decouple and a perturbation moves theta
         by sum_i w_i dx_i, so sum |w| bounds how much the plan amplifies the primitives' response. Measured on
@@ -665,47 +666,82 @@ def _fit_dof(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings
     Conditioning: a chain of short pieces with large weights can amplify a tiny change of its start state
     (measured: 1e-6 rad at the start of ADL005DL3's left shoulder abduction became 17000 rad with 0.03 s pieces).
     While :func:`chain_gain` exceeds ``perturbation_gain_max`` the DOF is refitted, with the exit-sensitivity rows
-    (weight ``sensitivity_weight``, then 3x) and then with twice the shortest split, up to 16x (module docstring).
+    (weight ``sensitivity_weight``, then 3x) and then with twice the shortest split, up to 16x, and last with the
+    weights bounded by :data:`SAFE_WEIGHT_L1` (module docstring); the best conditioned try is kept.
     """
     rom = float(q.max() - q.min())
     min_split_s = settings.min_split_s
     cw = settings.sensitivity_weight
-    tries = [(min_split_s * 2 ** k, c) for k in range(5) for c in ((0.0, cw, 3 * cw) if cw > 0 else (0.0,))]
-    best = None
-    for min_split_s, c in tries:
-        pieces, plan = _fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, jumps, c,
+    tries = [(min_split_s * 2 ** k, c, settings) for k in range(5)
+             for c in ((0.0, cw, 3 * cw) if cw > 0 else (0.0,))]
+    # last resort: weights held near a convex mixture, whose chains carry a perturbation without amplifying it
+    tries.append((min_split_s * 16, 3 * cw, replace(settings, max_weight_l1=SAFE_WEIGHT_L1)))
+    tried = []
+    for min_split_s, c, s in tries:
+        pieces, plan = _fit_dof_once(q, qd, cuts, rate_hz, base, s, v_start, min_split_s, jumps, c,
                                      noise_rad=noise_rad)
         gain = 1.0 if len(pieces) <= 1 else chain_gain(pieces, float(q[0]), v_start, rate_hz, rom)
-        if gain <= settings.perturbation_gain_max:
+        if gain <= settings.perturbation_gain_max and s is settings:
             return pieces, plan
-        if best is None or gain < best[0]:
-            best = (gain, pieces, plan)
-    return best[1], best[2]  # no try met the bound: the best conditioned one
+        tried.append((gain, float(np.sqrt(np.mean((plan - q) ** 2))), pieces, plan))
+    # no ordinary try met the bound: among the tries that fit nearly as well as the best one that does not run away
+    # (the last resort's bounded weights condition every chain, but may fit far worse), the most accurate one that
+    # meets the bound, else the best conditioned
+    finite = [t for t in tried if math.isfinite(t[0])] or tried
+    good = min(t[1] for t in finite)
+    near = [t for t in finite if t[1] <= 2.0 * good + 1e-12]
+    meeting = [t for t in near if t[0] <= settings.perturbation_gain_max]
+    gain, _, pieces, plan = min(meeting, key=lambda t: t[1]) if meeting else min(near, key=lambda t: t[0])
+    return pieces, plan
 
+
+SAFE_WEIGHT_L1 = 2.0
+"""sum |w| of the last-resort refit of a DOF whose chain no other try conditions (module docstring)."""
 
 GAIN_TIME_S = 0.1
 """A start-velocity perturbation dv is compared with a start-angle perturbation of dv * GAIN_TIME_S [s]."""
 
 
 def chain_gain(pieces, theta0: float, v0: float, rate_hz: float, rom_rad: float) -> float:
-    """How much a DOF's chain of pieces amplifies a perturbation of its start state (inf if it diverges).
+    """How much a DOF's chain of pieces amplifies a perturbation of its state anywhere along it (inf: it runs away).
 
-    The chain is replayed from (theta0 + d, v0) and from (theta0, v0 + d / GAIN_TIME_S), d = 1e-4 x the range of
-    motion (floored at 1e-7 rad: far above the stepper's tolerance, small enough to stay linear); the gain is the
-    largest change of the plan divided by d. A gain of 1 means the perturbation is carried, not amplified.
+    Each piece is run from the chain's state at its start, and from that state with the angle moved by d and with
+    the velocity moved by d / GAIN_TIME_S, d = 1e-3 x the piece's scale sqrt(eps / eps_rel) (small enough to stay
+    linear, far above the stepper's tolerance): that gives the piece's 2x2 map M_j of (theta, GAIN_TIME_S theta')
+    from its start to its end, and the largest change of the plan inside it, g_j, per unit perturbation. A
+    perturbation entering at piece j (a step's error, the robot's tracking error) moves the plan inside piece k by
+    up to g_k ||M_(k-1) ... M_j||; the gain is the largest of these. 1 means a perturbation is carried, not
+    amplified. ``rom_rad`` floors d at 1e-6 of the range of motion.
     """
-    d = 1e-4 * max(rom_rad, 1e-3)
-    ref = _chain(pieces, theta0, v0, rate_hz)
-    gains = []
-    for dt, dv in ((d, 0.0), (0.0, d / GAIN_TIME_S)):
+    th, v = float(theta0), float(v0)
+    maps, inside = [], []
+    for k0, k1, goal, w, params in pieces:
+        piece = [ChainPiece(t_start_s=k0 / rate_hz, goal=goal, weights=w, params=params)]
+        d = max(1e-3 * math.sqrt(params.eps / DEFAULT_FIT.eps_rel), 1e-6 * rom_rad, 1e-9)
+        runs = []
         try:
-            moved = _chain(pieces, theta0 + dt, v0 + dv, rate_hz)
-        except StepperError:  # the perturbed chain diverges
+            for dth, dv in ((0.0, 0.0), (d, 0.0), (0.0, d / GAIN_TIME_S)):
+                runs.append(run_chain(piece, theta0=th + dth, v0=v + dv, rate_hz=rate_hz, n_steps=k1 - k0,
+                                      t0_s=k0 / rate_hz))
+        except StepperError:  # the piece runs away
             return math.inf
-        if not np.all(np.isfinite(moved)):
+        base, a, b = runs
+        if not all(np.all(np.isfinite(r.theta)) for r in runs):
             return math.inf
-        gains.append(float(np.max(np.abs(moved - ref))) / d)
-    return max(gains)
+        maps.append(np.array([[a.theta[-1] - base.theta[-1], b.theta[-1] - base.theta[-1]],
+                              [GAIN_TIME_S * (a.theta_dot[-1] - base.theta_dot[-1]),
+                               GAIN_TIME_S * (b.theta_dot[-1] - base.theta_dot[-1])]]) / d)
+        inside.append(max(float(np.max(np.abs(a.theta - base.theta))), float(np.max(np.abs(b.theta - base.theta)))) / d)
+        th, v = float(base.theta[-1]), float(base.theta_dot[-1])
+    gain = 0.0
+    for j in range(len(maps)):
+        P = np.eye(2)
+        for k in range(j, len(maps)):
+            gain = max(gain, inside[k] * float(np.linalg.norm(P, 2)))
+            P = maps[k] @ P
+            if not np.all(np.isfinite(P)):
+                return math.inf
+    return gain
 
 
 def _fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, jumps=frozenset(),

@@ -4,9 +4,12 @@ Two policies (§4, item 3):
 
 - ``"timed"``: every piece (and so every segment's subgoal) is switched in at its recorded time, even while the
   robot is held back (Figure 6 at t = 6.6 s);
-- ``"triggered"``: a DOF moves on to its next sub-goal inside a segment once it is within ``tolerance_rad`` of
-  the current one, and the next segment's subgoals are fed once *every* DOF is on its last piece and within the
-  tolerance of the segment's goal.
+- ``"triggered"``: a piece hands over once its recorded duration has run *and* the robot is within
+  ``tolerance_rad`` of the plan (for a piece that opens the next segment: every DOF at the end of the current
+  segment and within the tolerance). A robot held back holds the sequence of sub-goals: the DOF's later pieces all
+  take over as much later as it waited. Without perturbation (or with a robot that tracks within the tolerance)
+  it switches exactly as ``"timed"`` does. (A piece's sub-goal is a via-point that the plan passes moving, not a
+  rest it reaches, so "reached within a tolerance" is judged on the robot against the plan.)
 
 Continuity at a switch (DESIGN §3): the switched DOF's primitives restart at x_i = 0 with every v_i = the plan's
 current theta', from the plan's current theta. With sum w = 1, theta = start + sum w_i x_i and

@@ -17,7 +17,8 @@ an exact fixed point of the step (k1 = k2 = 0).
 A model is an ODE, whatever the rate it is run at: one ROS2 step per control period has an error that depends on
 the period (and a fit to such samples learns it), so each period is cut into as many steps as the solution
 needs. The embedded first-order solution y_n + h k1 gives the local error estimate h/2 (k1 + k2) for free; its
-effect on the plan, ``sum_i |w_i| (|e_x_i| + h |e_v_i|)``, is kept below ``tolerance_rad`` (1e-7 rad), a step
+largest entry over the primitives, ``max_i (|e_x_i| + h |e_v_i|)``, is kept below ``tolerance_rad`` (1e-7 rad;
+independent of the weights, so a fit's regressors and the replay of its mixture take the same steps), a step
 above it is retried shorter (:func:`control_step`), and no step is longer than ``max_step_s`` (5 ms)
 (:func:`next_step_s`). Chosen by measurement (bench/README.md): at 1e-7 rad the replay of a fitted model at any
 rate between 100 Hz and 10 kHz is the cvodes solution to 0.003 deg; at 1e-8 it costs 3x the steps.
@@ -105,8 +106,9 @@ def ros2_step_function(n_primitives: int, *, feedback: bool) -> ca.Function:
     -> (x_next[N], v_next[N], theta, theta_dot, theta_ddot, error)``
 
     theta, theta_dot, theta_ddot are the plan (eqs. 3-4 and its derivative) at the *new* state, in
-    displacement coordinates; h is the step [s]; error [rad] estimates the step's local error in the plan
-    (sum_i |w_i| (|e_x_i| + h |e_v_i|), e = the difference to the embedded first-order solution). With ``feedback=False`` theta_R = theta (no perturbation) and
+    displacement coordinates; h is the step [s]; error [rad] estimates the step's local error
+    (max_i (|e_x_i| + h |e_v_i|), e = the difference to the embedded first-order solution; the plan's is at most
+    sum |w| times it). With ``feedback=False`` theta_R = theta (no perturbation) and
     the theta_R input is ignored. theta_R is held constant over the step (zero-order hold of the robot's angle).
     """
     syms, parts = _jacobian_parts(int(n_primitives), feedback)
@@ -136,10 +138,10 @@ def ros2_step_function(n_primitives: int, *, feedback: bool) -> ca.Function:
     x1 = x + 1.5 * h * k1x + 0.5 * h * k2x
     v1 = v + 1.5 * h * k1v + 0.5 * h * k2v
     _, vd1 = field(x1, v1)
-    # local error estimate: the embedded first-order solution y + h k1 differs from y1 by h/2 (k1 + k2); its effect
-    # on the plan is bounded by the weighted sum over primitives (position, and velocity over the step)
-    aw = ca.fabs(w)
-    err = 0.5 * h * (ca.dot(aw, ca.fabs(k1x + k2x)) + h * ca.dot(aw, ca.fabs(k1v + k2v)))
+    # local error estimate: the embedded first-order solution y + h k1 differs from y1 by h/2 (k1 + k2); the largest
+    # over the primitives (position, and velocity over the step). It does not depend on the weights, so that the
+    # regressors of a fit (stepped with any weights) and the replay of the fitted mixture take the same steps.
+    err = 0.5 * h * ca.mmax(ca.fabs(k1x + k2x) + h * ca.fabs(k1v + k2v))
     return ca.Function(
         "tfs_step" if feedback else "tfs_step_free",
         [*syms, h],
