@@ -264,7 +264,7 @@ def main(argv: list[str] | None = None) -> int:
 
     per = {"at_420hz": [], "converged": []}
     per_ds = {}
-    params, gaps, failures, skipped, worst = [], [], [], [], []
+    params, gaps, failures, skipped, worst, gap_names = [], [], [], [], [], []
     rate_gaps = {f"{r:g}": [] for r in CONSISTENCY_RATES_HZ}
     dmp, noise = [], {f"{s:g}": {"rmse_deg": [], "max_abs_rad": []} for s in NOISE_DEG}
     trade = {f"{t:g}": {"params": [], "err": []} for t in TRADEOFF_TOLERANCES}
@@ -284,6 +284,7 @@ def main(argv: list[str] | None = None) -> int:
         per_ds.setdefault(ds, []).extend(e for e, mv in zip(res["converged"], moving) if mv)
         params.extend(n for n, mv in zip(res["params"], moving) if mv)
         gaps.append(res["gap_420hz_deg"])
+        gap_names.append((res["gap_420hz_deg"], rel))
         worst.extend((e, f"{rel}:{n}") for e, n, mv in zip(res["converged"], res["names"], moving) if mv)
         for r, g in ext.get("gaps_deg", {}).items():
             rate_gaps[r].append(g)
@@ -307,7 +308,9 @@ def main(argv: list[str] | None = None) -> int:
                                     "max": float(p.max())} if p.size else {}},
         "rate_consistency_deg": {"420": float(max(gaps)) if gaps else None,
                                  **{r: (float(max(v)) if v else None) for r, v in rate_gaps.items()},
-                                 "models_checked": {"420": len(gaps), **{r: len(v) for r, v in rate_gaps.items()}}},
+                                 "models_checked": {"420": len(gaps), **{r: len(v) for r, v in rate_gaps.items()}},
+                                 "worst_5_at_420": [f"{g:.4f} deg {n}" for g, n in sorted(gap_names)[-5:]],
+                                 "models_within_0.01deg_at_420": int(sum(g <= 0.01 for g in gaps))},
         "failures": failures,
         "worst_10": [f"{e * 100:.3f}% {name}" for e, name in sorted(worst)[-10:]],
         "total_time_s": wall,
