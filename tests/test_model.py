@@ -319,9 +319,7 @@ def test_refinement_never_fits_a_range_worse_than_one_piece(drinking):
 
 @pytest.mark.parametrize("rel, dof", [
     ("ui-prmd/Segmented Movements/Vicon/Angles/m08_s05_e05_angles.txt.gz", "right_elbow_flexion"),
-    pytest.param("ue-adl/ADL004/ADL004CL5angles.csv", "left_shoulder_rotation", marks=pytest.mark.xfail(
-        strict=True, reason="known miss: no refit conditions this chain below a gain of ~700 without 4 % error; the "
-                            "one kept (0.12 %, gain 1.8e3) replays at 420 Hz 0.021 deg from cvodes (bound 0.01)")),
+    ("ue-adl/ADL004/ADL004CL5angles.csv", "left_shoulder_rotation"),
 ])
 def test_ill_conditioned_chains_are_refitted_without_losing_accuracy(shared_data, rel, dof):
     """DOFs of small range whose short-piece chains amplified a perturbation of their start by 1e3-1e5: the refit

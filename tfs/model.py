@@ -684,12 +684,13 @@ def _fit_dof(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings
         if gain <= settings.perturbation_gain_max and s is settings:
             return pieces, plan
         tried.append((gain, float(np.sqrt(np.mean((plan - q) ** 2))), pieces, plan))
-    # no ordinary try met the bound: among the tries that fit nearly as well as the best one that does not run away
-    # (the last resort's bounded weights condition every chain, but may fit far worse), the most accurate one that
-    # meets the bound, else the best conditioned
+    # no ordinary try met the bound: among the tries accurate enough (within the refinement tolerance, or twice the
+    # best one that does not run away; the last resort's bounded weights condition every chain, but may fit far
+    # worse), the most accurate one that meets the bound, else the best conditioned
     finite = [t for t in tried if math.isfinite(t[0])] or tried
     good = min(t[1] for t in finite)
-    near = [t for t in finite if t[1] <= 2.0 * good + 1e-12]
+    enough = max(2.0 * good, settings.refine_tolerance_rel * rom, settings.refine_tolerance_abs_rad, noise_rad)
+    near = [t for t in finite if t[1] <= enough + 1e-12]
     meeting = [t for t in near if t[0] <= settings.perturbation_gain_max]
     gain, _, pieces, plan = min(meeting, key=lambda t: t[1]) if meeting else min(near, key=lambda t: t[0])
     return pieces, plan
