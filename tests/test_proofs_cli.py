@@ -6,7 +6,7 @@ import json
 
 
 import proofs
-from tfs.cli import main
+from tfs_cli.main import main
 from tfs.params import PAPER, TFSParams
 
 

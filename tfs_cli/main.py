@@ -6,7 +6,7 @@ import argparse
 import importlib
 import sys
 
-from . import __version__
+from tfs import __version__
 from .commands import COMMAND_MODULES
 
 

@@ -38,9 +38,9 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    from ..io_csv import write_csv
-    from ..model import load_model
-    from ..replay import replay
+    from tfs.io_csv import write_csv
+    from tfs.model import load_model
+    from tfs.replay import replay
 
     model = load_model(args.model)
     goals = _goals(args.goal)

@@ -24,9 +24,9 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    from ..datasets import load_recording
-    from ..model import fit_model, parameter_count, save_model
-    from ..replay import relative_rmse, replay
+    from tfs.datasets import load_recording
+    from tfs.model import fit_model, parameter_count, save_model
+    from tfs.replay import relative_rmse, replay
 
     joints = None if args.joints is None else [j.strip() for j in args.joints.split(",") if j.strip()]
     rec = load_recording(args.recording, format=args.format, rate_hz=args.rate, unit=args.unit, joints=joints)

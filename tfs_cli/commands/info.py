@@ -16,7 +16,7 @@ def register(subparsers) -> argparse.ArgumentParser:
 def run(args) -> int:
     import numpy as np
 
-    from ..model import MODEL_FORMAT, MODEL_VERSION, load_model
+    from tfs.model import MODEL_FORMAT, MODEL_VERSION, load_model
 
     m = load_model(args.model)
     prov = m.provenance
