@@ -677,10 +677,11 @@ def _fit_dof(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings
     # last resort: weights held near a convex mixture, whose chains carry a perturbation without amplifying it
     tries.append((min_split_s * 16, 3 * cw, replace(settings, max_weight_l1=SAFE_WEIGHT_L1)))
     tried = []
+    memo: dict = {}  # tries share pieces (the same range from the same state): each is fitted and mapped once
     for min_split_s, c, s in tries:
         pieces, plan = _fit_dof_once(q, qd, cuts, rate_hz, base, s, v_start, min_split_s, jumps, c,
-                                     noise_rad=noise_rad)
-        gain = 1.0 if len(pieces) <= 1 else chain_gain(pieces, float(q[0]), v_start, rate_hz, rom)
+                                     noise_rad=noise_rad, memo=memo)
+        gain = 1.0 if len(pieces) <= 1 else chain_gain(pieces, float(q[0]), v_start, rate_hz, rom, memo=memo)
         if gain <= settings.perturbation_gain_max and s is settings:
             return pieces, plan
         tried.append((gain, float(np.sqrt(np.mean((plan - q) ** 2))), pieces, plan))
@@ -703,7 +704,8 @@ GAIN_TIME_S = 0.1
 """A start-velocity perturbation dv is compared with a start-angle perturbation of dv * GAIN_TIME_S [s]."""
 
 
-def chain_gain(pieces, theta0: float, v0: float, rate_hz: float, rom_rad: float) -> float:
+def chain_gain(pieces, theta0: float, v0: float, rate_hz: float, rom_rad: float, *, memo: dict | None = None
+               ) -> float:
     """How much a DOF's chain of pieces amplifies a perturbation of its state anywhere along it (inf: it runs away).
 
     Each piece is run from the chain's state at its start, and from that state with the angle moved by d and with
@@ -712,28 +714,22 @@ def chain_gain(pieces, theta0: float, v0: float, rate_hz: float, rom_rad: float)
     from its start to its end, and the largest change of the plan inside it, g_j, per unit perturbation. A
     perturbation entering at piece j (a step's error, the robot's tracking error) moves the plan inside piece k by
     up to g_k ||M_(k-1) ... M_j||; the gain is the largest of these. 1 means a perturbation is carried, not
-    amplified. ``rom_rad`` floors d at 1e-6 of the range of motion.
+    amplified. ``rom_rad`` floors d at 1e-6 of the range of motion. ``memo``: a dict that keeps each piece's map
+    between calls on chains that share pieces.
     """
     th, v = float(theta0), float(v0)
     maps, inside = [], []
+    memo = {} if memo is None else memo
     for k0, k1, goal, w, params in pieces:
-        piece = [ChainPiece(t_start_s=k0 / rate_hz, goal=goal, weights=w, params=params)]
-        d = max(1e-3 * math.sqrt(params.eps / DEFAULT_FIT.eps_rel), 1e-6 * rom_rad, 1e-9)
-        runs = []
-        try:
-            for dth, dv in ((0.0, 0.0), (d, 0.0), (0.0, d / GAIN_TIME_S)):
-                runs.append(run_chain(piece, theta0=th + dth, v0=v + dv, rate_hz=rate_hz, n_steps=k1 - k0,
-                                      t0_s=k0 / rate_hz))
-        except StepperError:  # the piece runs away
+        key = ("map", k0, k1, goal, w.tobytes(), id(params), th, v, rom_rad)
+        if key not in memo:
+            memo[key] = (params, _piece_map(k0, k1, goal, w, params, th, v, rate_hz, rom_rad))
+        found = memo[key][1]
+        if found is None:  # the piece runs away
             return math.inf
-        base, a, b = runs
-        if not all(np.all(np.isfinite(r.theta)) for r in runs):
-            return math.inf
-        maps.append(np.array([[a.theta[-1] - base.theta[-1], b.theta[-1] - base.theta[-1]],
-                              [GAIN_TIME_S * (a.theta_dot[-1] - base.theta_dot[-1]),
-                               GAIN_TIME_S * (b.theta_dot[-1] - base.theta_dot[-1])]]) / d)
-        inside.append(max(float(np.max(np.abs(a.theta - base.theta))), float(np.max(np.abs(b.theta - base.theta)))) / d)
-        th, v = float(base.theta[-1]), float(base.theta_dot[-1])
+        M, g, th, v = found
+        maps.append(M)
+        inside.append(g)
     gain = 0.0
     for j in range(len(maps)):
         P = np.eye(2)
@@ -745,18 +741,44 @@ def chain_gain(pieces, theta0: float, v0: float, rate_hz: float, rom_rad: float)
     return gain
 
 
+def _piece_map(k0, k1, goal, w, params, th, v, rate_hz, rom_rad):
+    """One piece's part of :func:`chain_gain` from the chain state (th, v): (M, g, theta_end, v_end), None if it
+    runs away."""
+    piece = [ChainPiece(t_start_s=k0 / rate_hz, goal=goal, weights=w, params=params)]
+    d = max(1e-3 * math.sqrt(params.eps / DEFAULT_FIT.eps_rel), 1e-6 * rom_rad, 1e-9)
+    runs = []
+    try:
+        for dth, dv in ((0.0, 0.0), (d, 0.0), (0.0, d / GAIN_TIME_S)):
+            runs.append(run_chain(piece, theta0=th + dth, v0=v + dv, rate_hz=rate_hz, n_steps=k1 - k0,
+                                  t0_s=k0 / rate_hz))
+    except StepperError:
+        return None
+    base, a, b = runs
+    if not all(np.all(np.isfinite(r.theta)) for r in runs):
+        return None
+    M = np.array([[a.theta[-1] - base.theta[-1], b.theta[-1] - base.theta[-1]],
+                  [GAIN_TIME_S * (a.theta_dot[-1] - base.theta_dot[-1]),
+                   GAIN_TIME_S * (b.theta_dot[-1] - base.theta_dot[-1])]]) / d
+    g = max(float(np.max(np.abs(a.theta - base.theta))), float(np.max(np.abs(b.theta - base.theta)))) / d
+    return M, g, float(base.theta[-1]), float(base.theta_dot[-1])
+
+
 def _fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, jumps=frozenset(),
-                  sensitivity: float = 0.0, *, noise_rad: float = 0.0):
+                  sensitivity: float = 0.0, *, noise_rad: float = 0.0, memo: dict | None = None):
     plan = np.empty_like(q)
     rom = float(q.max() - q.min())
     tol = max(settings.refine_tolerance_rel * rom, settings.refine_tolerance_abs_rad, noise_rad)
     min_split = max(2, int(round(min_split_s * rate_hz)))
+    memo = {} if memo is None else memo
 
     def fit_range(k0, k1, th, thd):
         """Pieces over samples k0..k1 from the plan state (th, thd): (pieces, plan, sse, theta_end, v_end)."""
         jump = k1 == k0 + 1 and k0 in jumps
-        goal, w, params, seg, v_end = _fit_piece(q[k0:k1 + 1], qd[k0:k1 + 1], th, thd, rate_hz, base, settings,
-                                                 jump=jump, sensitivity=sensitivity, rom_rad=rom)
+        key = ("piece", k0, k1, th, thd, sensitivity, id(settings))
+        if key not in memo:
+            memo[key] = (settings, _fit_piece(q[k0:k1 + 1], qd[k0:k1 + 1], th, thd, rate_hz, base, settings,
+                                              jump=jump, sensitivity=sensitivity, rom_rad=rom))
+        goal, w, params, seg, v_end = memo[key][1]
         sse = float(np.sum((seg - q[k0:k1 + 1]) ** 2))
         single = ([(k0, k1, goal, w, params)], seg, sse, float(seg[-1]), v_end)
         if math.sqrt(sse / (k1 - k0 + 1)) > tol and k1 - k0 >= 2 * min_split:
