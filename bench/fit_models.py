@@ -71,17 +71,33 @@ def _converged(model, t_s) -> np.ndarray:
                             for d, c in _chains(model)])
 
 
-def _at_instants(plan, t_s) -> np.ndarray:
-    from scipy.interpolate import CubicHermiteSpline
+def _shared(plan, rate_hz: float, n_samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """The recording's samples j whose instants j / rate_hz are grid points k of the replay ``plan``: (j, k).
 
-    t = np.minimum(t_s, plan.time_s[-1])
-    return np.column_stack([CubicHermiteSpline(plan.time_s, plan.theta[:, d], plan.theta_dot[:, d])(t)
-                            for d in range(plan.theta.shape[1])])
+    Every 5th sample of a 100 Hz recording lies on the 420 Hz grid, every Kinect sample (30 Hz) does. The replay
+    is compared with the recording there, on its own samples: an interpolation between grid points would add its
+    own error (a cubic Hermite one reaches 1.9 deg across a tracking jump that the 420 Hz samples follow to
+    0.03 deg); between shared instants, ``rate_consistency_deg`` bounds how far the 420 Hz samples are from the
+    converged solution, scored at every sample."""
+    step = float(plan.time_s[1] - plan.time_s[0])
+    pos = np.arange(n_samples) / float(rate_hz) / step
+    k = np.round(pos)
+    on = (np.abs(pos - k) <= 1e-6) & (k < plan.time_s.size)
+    return np.flatnonzero(on), k[on].astype(int)
 
 
 def _rel(Q, P) -> np.ndarray:
     rom = np.ptp(Q, axis=0)
     rmse = np.sqrt(np.mean((P - Q) ** 2, axis=0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(rom > 0, rmse / np.where(rom > 0, rom, 1.0), np.nan)
+
+
+def _rel_shared(Q, plan, rate_hz: float) -> np.ndarray:
+    """RMSE / ROM of ``plan`` against the recording Q at the instants they share (:func:`_shared`)."""
+    j, k = _shared(plan, rate_hz, Q.shape[0])
+    rom = np.ptp(Q, axis=0)
+    rmse = np.sqrt(np.mean((plan.theta[k] - Q[j]) ** 2, axis=0))
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(rom > 0, rmse / np.where(rom > 0, rom, 1.0), np.nan)
 
@@ -100,7 +116,7 @@ def _score(rec, settings=DEFAULT_FIT, *, rates=False) -> dict:
     t_s = np.arange(Q.shape[0]) / model.rate_hz
     fast = replay(model, rate_hz=ROBOT_RATE_HZ)
     out = {"names": list(rec.joint_names), "fit_s": fit_s,
-           "at_420hz": _rel(Q, _at_instants(fast, t_s)).tolist(),
+           "at_420hz": _rel_shared(Q, fast, model.rate_hz).tolist(),
            "converged": _rel(Q, _converged(model, t_s)).tolist(),
            "params": parameter_count(model).tolist(),
            "gap_420hz_deg": float(np.rad2deg(np.max(np.abs(fast.theta - _converged(model, fast.time_s)))))}
@@ -159,8 +175,10 @@ def _task(job: dict) -> dict:
                     noisy = Recording.from_array(rec.angles_rad + rng.normal(0.0, np.deg2rad(sd), rec.angles_rad.shape),
                                                  joint_names=rec.joint_names, rate_hz=rec.rate_hz, source="noisy")
                     m = fit_model(noisy, force=True)
-                    p = _at_instants(replay(m, rate_hz=ROBOT_RATE_HZ), np.arange(rec.angles_rad.shape[0]) / m.rate_hz)
-                    rmse = np.sqrt(np.mean((p - rec.angles_rad) ** 2, axis=0))
+                    fast = replay(m, rate_hz=ROBOT_RATE_HZ)
+                    j, k = _shared(fast, m.rate_hz, rec.angles_rad.shape[0])
+                    p = fast.theta[k]
+                    rmse = np.sqrt(np.mean((p - rec.angles_rad[j]) ** 2, axis=0))
                     res["noise"][f"{sd:g}"] = {"rmse_deg": np.rad2deg(rmse).tolist(),
                                                "max_abs_rad": float(np.max(np.abs(p)))}
             if job.get("tradeoff"):

@@ -41,7 +41,10 @@ Fitting (:func:`fit_model`), per DOF, piece after piece, with the *replay's* ini
   (and so every step's error, and the robot's tracking error); the gain is measured on the chain's replay from a
   perturbed angle and velocity, and while it exceeds ``perturbation_gain_max`` the DOF is refitted: first with
   rows that pull every piece's exit-velocity sensitivities towards 0 (``sensitivity_weight``, then 3x), then with
-  twice the shortest split, and so on; the best conditioned try is kept when none meets the bound. Near-rest
+  the weights bounded tighter (sum |w| <= :data:`BOUNDED_WEIGHT_L1`; kept if it fits within twice the error of
+  the tries before it), then with twice the shortest split, and so on; when none meets the bound, the best
+  conditioned of the accurate tries is kept. (Without the bounded tries, 7 of every 20th Kinect file replayed
+  at 420 Hz up to 0.58 deg from cvodes; with them 0.006 deg at most.) Near-rest
   pieces of a DOF that moves far elsewhere amplify most (eps = 0.005 S^2 with a tiny S makes the gain explode
   under a perturbation of the DOF's size): S is floored at ``scale_floor_rom_rel`` of the DOF's range.
 - **noise** (:mod:`tfs.noise`): a DOF whose estimated noise level exceeds ``noise_floor_rad`` is fitted smoothed
@@ -163,11 +166,13 @@ class FitSettings:
     max_bank_s : float — pieces longer than this run a bank time-scaled by max_bank_s / duration [s].
     velocity_weight_s : float — a in the target ||X w - dtheta||^2 + a^2 ||V w - theta'||^2 [s].
     ridge_rel : float — Tikhonov weight relative to the mean squared regressor.
-    refine_tolerance_rel : float — a piece is split while its RMSE > this x the DOF's range of motion [-].
+    refine_tolerance_rel : float — a piece is split while its RMSE > this x the DOF's range of motion [-]
+        (0.1 %: bench/README.md has how it was chosen).
     refine_tolerance_abs_rad : float — ... and > this [rad] (no refinement below sensor resolution).
     min_split_s : float — refinement never makes a piece shorter than this [s].
     use_start_velocity : bool — the first piece starts with the recorded velocity (else from rest).
-    perturbation_gain_max : float — a DOF is refitted (sensitivity rows, then longer pieces) while its chain of
+    perturbation_gain_max : float — a DOF is refitted (sensitivity rows, bounded weights, then longer pieces)
+        while its chain of
         pieces amplifies a perturbation of its start state by more than this factor (:func:`chain_gain`); 100
         keeps the stepper's 1e-7 rad local error below 0.01 deg at every rate (bench/README.md).
     max_weight_l1 : float — bound on sum |w_i| of every piece, enforced by raising the piece's ridge tenfold
@@ -205,7 +210,7 @@ class FitSettings:
     max_bank_s: float = 2.0
     velocity_weight_s: float = 0.02
     ridge_rel: float = DEFAULT_RELATIVE_RIDGE
-    refine_tolerance_rel: float = 0.003
+    refine_tolerance_rel: float = 0.001
     refine_tolerance_abs_rad: float = 1e-5
     min_split_s: float = 0.03
     perturbation_gain_max: float = 100.0
@@ -672,30 +677,46 @@ def _fit_dof(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings
     rom = float(q.max() - q.min())
     min_split_s = settings.min_split_s
     cw = settings.sensitivity_weight
-    tries = [(min_split_s * 2 ** k, c, settings) for k in range(5)
-             for c in ((0.0, cw, 3 * cw) if cw > 0 else (0.0,))]
+    cs = (0.0, cw, 3 * cw) if cw > 0 else (0.0,)
+    ordinary = [(min_split_s * 2 ** k, c, settings) for k in range(5) for c in cs]
+    # weights bounded tighter: a chain of mixtures closer to convex carries a perturbation with less amplification
+    bounded = [(min_split_s, cs[-1], replace(settings, max_weight_l1=b)) for b in BOUNDED_WEIGHT_L1
+               if b < settings.max_weight_l1]
     # last resort: weights held near a convex mixture, whose chains carry a perturbation without amplifying it
-    tries.append((min_split_s * 16, 3 * cw, replace(settings, max_weight_l1=SAFE_WEIGHT_L1)))
+    tries = ordinary[:len(cs)] + bounded + ordinary[len(cs):] + [
+        (min_split_s * 16, cs[-1], replace(settings, max_weight_l1=SAFE_WEIGHT_L1))]
+    floor = max(settings.refine_tolerance_rel * rom, settings.refine_tolerance_abs_rad, noise_rad)
     tried = []
     memo: dict = {}  # tries share pieces (the same range from the same state): each is fitted and mapped once
     for min_split_s, c, s in tries:
         pieces, plan = _fit_dof_once(q, qd, cuts, rate_hz, base, s, v_start, min_split_s, jumps, c,
                                      noise_rad=noise_rad, memo=memo)
         gain = 1.0 if len(pieces) <= 1 else chain_gain(pieces, float(q[0]), v_start, rate_hz, rom, memo=memo)
-        if gain <= settings.perturbation_gain_max and s is settings:
+        rmse = float(np.sqrt(np.mean((plan - q) ** 2)))
+        if gain <= settings.perturbation_gain_max and (s is settings or rmse <= _enough(tried, floor)):
             return pieces, plan
-        tried.append((gain, float(np.sqrt(np.mean((plan - q) ** 2))), pieces, plan))
-    # no ordinary try met the bound: among the tries accurate enough (within the refinement tolerance, or twice the
-    # best one that does not run away; the last resort's bounded weights condition every chain, but may fit far
-    # worse), the most accurate one that meets the bound, else the best conditioned
+        tried.append((gain, rmse, pieces, plan))
+    # no try met the bound within the accuracy of the others: among the tries accurate enough (within the
+    # refinement tolerance, or twice the best one that does not run away; the last resort's bounded weights
+    # condition every chain, but may fit far worse), the most accurate one that meets the bound, else the best
+    # conditioned
     finite = [t for t in tried if math.isfinite(t[0])] or tried
-    good = min(t[1] for t in finite)
-    enough = max(2.0 * good, settings.refine_tolerance_rel * rom, settings.refine_tolerance_abs_rad, noise_rad)
+    enough = _enough(finite, floor)
     near = [t for t in finite if t[1] <= enough + 1e-12]
     meeting = [t for t in near if t[0] <= settings.perturbation_gain_max]
     gain, _, pieces, plan = min(meeting, key=lambda t: t[1]) if meeting else min(near, key=lambda t: t[0])
     return pieces, plan
 
+
+def _enough(tried, floor: float) -> float:
+    """The RMSE [rad] a try may have and still count as accurate: the floor (refinement tolerance, noise), or
+    twice the best of the tries that do not run away."""
+    finite = [t[1] for t in tried if math.isfinite(t[0])]
+    return max(2.0 * min(finite), floor) if finite else floor
+
+
+BOUNDED_WEIGHT_L1 = (16.0, 8.0)
+"""sum |w| bounds of the refits tried after the sensitivity rows, before longer pieces (module docstring)."""
 
 SAFE_WEIGHT_L1 = 2.0
 """sum |w| of the last-resort refit of a DOF whose chain no other try conditions (module docstring)."""
