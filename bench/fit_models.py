@@ -119,6 +119,8 @@ def _score(rec, settings=DEFAULT_FIT, *, rates=False) -> dict:
            "at_420hz": _rel_shared(Q, fast, model.rate_hz).tolist(),
            "converged": _rel(Q, _converged(model, t_s)).tolist(),
            "params": parameter_count(model).tolist(),
+           "noise_rel": (np.asarray(model.provenance["noise_sigma_rad"]) / np.where(np.ptp(Q, axis=0) > 0,
+                                                                                   np.ptp(Q, axis=0), np.inf)).tolist(),
            "gap_420hz_deg": float(np.rad2deg(np.max(np.abs(fast.theta - _converged(model, fast.time_s)))))}
     if rates:
         out["gaps_deg"] = {f"{r:g}": _rate_gap_deg(model, r) for r in CONSISTENCY_RATES_HZ}
@@ -354,17 +356,23 @@ def main(argv: list[str] | None = None) -> int:
             kin = kin[: args.limit]
         kres = _pool_map(_task, [{"path": str(f)} for f in kin], args.jobs, "Kinect")
         kk = {"at_420hz": [], "converged": []}
-        kfail, kworst = [], []
+        kfail, kworst, kover = [], [], []
         for f, r in zip(kin, kres):
             if "failure" in r or "skipped" in r:
                 kfail.append(f"{f.name}: {r.get('failure') or r.get('skipped')}")
                 continue
             for k in kk:
                 kk[k].extend(e for e in r[k] if e == e)
-            kworst.extend((e, f"{f.name}:{n}") for e, n in zip(r["converged"], r["names"]) if e == e)
+            kworst.extend((e, f"{f.name}:{n} (noise {100 * s:.2f}% of ROM)")
+                          for e, n, s in zip(r["converged"], r["names"], r["noise_rel"]) if e == e)
+            kover.extend((max(e, a) / s if s > 0 else np.inf)
+                         for e, a, s in zip(r["converged"], r["at_420hz"], r["noise_rel"]) if e == e and max(e, a) > 0.05)
         result["kinect"] = {"files": len(kin), "at_420hz": _stats(kk["at_420hz"]),
                             "converged": _stats(kk["converged"]), "failures": kfail,
-                            "worst_3": [f"{e * 100:.2f}% {n}" for e, n in sorted(kworst)[-3:]]}
+                            "worst_3": [f"{e * 100:.2f}% {n}" for e, n in sorted(kworst)[-3:]],
+                            "over_5pct": {"n": len(kover),
+                                          "max_rmse_over_noise": float(max(kover)) if kover else None,
+                                          "median_rmse_over_noise": float(np.median(kover)) if kover else None}}
     print(json.dumps(result, indent=None if args.json else 1))
     return 1 if failures else 0
 
