@@ -98,19 +98,8 @@ def _jacobian_parts(n: int, feedback: bool):
 _STEP_INPUTS = ["x", "v", "w", "G", "theta_R", "tau", "gamma", "eps", "beta", "mu"]
 
 
-@functools.lru_cache(maxsize=None)
-def ros2_step_function(n_primitives: int, *, feedback: bool) -> ca.Function:
-    """One ROS2 step of one DOF's mixture as a CasADi SX Function.
-
-    ``tfs_step(x[N], v[N], w[N], G, theta_R, tau[N], gamma, eps, beta, mu, h)
-    -> (x_next[N], v_next[N], theta, theta_dot, theta_ddot, error)``
-
-    theta, theta_dot, theta_ddot are the plan (eqs. 3-4 and its derivative) at the *new* state, in
-    displacement coordinates; h is the step [s]; error [rad] estimates the step's local error
-    (max_i (|e_x_i| + h |e_v_i|), e = the difference to the embedded first-order solution; the plan's is at most
-    sum |w| times it). With ``feedback=False`` theta_R = theta (no perturbation) and
-    the theta_R input is ignored. theta_R is held constant over the step (zero-order hold of the robot's angle).
-    """
+def _ros2_graph(n_primitives: int, feedback: bool):
+    """The ROS2 step's graph: (inputs [*syms, h], x_next, v_next, error, field)."""
     syms, parts = _jacobian_parts(int(n_primitives), feedback)
     x, v, w = syms[:3]
     h = ca.SX.sym("h")
@@ -137,18 +126,55 @@ def ros2_step_function(n_primitives: int, *, feedback: bool) -> ca.Function:
     k2x, k2v = solve(gx - 2 * k1x, gv - 2 * k1v)
     x1 = x + 1.5 * h * k1x + 0.5 * h * k2x
     v1 = v + 1.5 * h * k1v + 0.5 * h * k2v
-    _, vd1 = field(x1, v1)
     # local error estimate: the embedded first-order solution y + h k1 differs from y1 by h/2 (k1 + k2); the largest
     # over the primitives (position, and velocity over the step). It does not depend on the weights, so that the
     # regressors of a fit (stepped with any weights) and the replay of the fitted mixture take the same steps.
     err = 0.5 * h * ca.mmax(ca.fabs(k1x + k2x) + h * ca.fabs(k1v + k2v))
+    return [*syms, h], x1, v1, err, field
+
+
+def _plan_outputs(syms, field, xs, vs):
+    """theta, theta_dot, theta_ddot (eqs. 3-4 and the derivative) of the mixture at the state (xs, vs)."""
+    w = syms[2]
+    _, vd = field(xs, vs)
+    return [ca.dot(w, xs), ca.dot(w, vs), ca.dot(w, vd)]
+
+
+@functools.lru_cache(maxsize=None)
+def ros2_step_function(n_primitives: int, *, feedback: bool) -> ca.Function:
+    """One ROS2 step of one DOF's mixture as a CasADi SX Function.
+
+    ``tfs_step(x[N], v[N], w[N], G, theta_R, tau[N], gamma, eps, beta, mu, h)
+    -> (x_next[N], v_next[N], theta, theta_dot, theta_ddot, error)``
+
+    theta, theta_dot, theta_ddot are the plan (eqs. 3-4 and its derivative) at the *new* state, in
+    displacement coordinates; h is the step [s]; error [rad] estimates the step's local error
+    (max_i (|e_x_i| + h |e_v_i|), e = the difference to the embedded first-order solution; the plan's is at most
+    sum |w| times it). With ``feedback=False`` theta_R = theta (no perturbation) and
+    the theta_R input is ignored. theta_R is held constant over the step (zero-order hold of the robot's angle).
+    """
+    inputs, x1, v1, err, field = _ros2_graph(n_primitives, feedback)
     return ca.Function(
         "tfs_step" if feedback else "tfs_step_free",
-        [*syms, h],
-        [x1, v1, ca.dot(w, x1), ca.dot(w, v1), ca.dot(w, vd1), err],
+        inputs,
+        [x1, v1, *_plan_outputs(inputs, field, x1, v1), err],
         [*_STEP_INPUTS, "h"],
         ["x_next", "v_next", "theta", "theta_dot", "theta_ddot", "error"],
     )
+
+
+@functools.lru_cache(maxsize=None)
+def _driver_functions(n_primitives: int, feedback: bool) -> tuple[ca.Function, ca.Function]:
+    """The two halves of :func:`ros2_step_function` the compiled driver calls: the step alone
+    ``(x, v, ..., h) -> (x_next, v_next, error)``, taken as often as the error control needs, and the plan
+    ``(x, v, ...) -> (theta, theta_dot, theta_ddot)``, evaluated once per period (the same graph, the same numbers;
+    common subexpressions merged)."""
+    inputs, x1, v1, err, field = _ros2_graph(n_primitives, feedback)
+    tag = "fb" if feedback else "free"
+    step = ca.Function(f"tfs_ros2_{tag}", inputs, [x1, v1, err], {"cse": True})
+    x, v = inputs[0], inputs[1]
+    plan = ca.Function(f"tfs_plan_{tag}", inputs[:-1], _plan_outputs(inputs, field, x, v), {"cse": True})
+    return step, plan
 
 
 def next_step_s(remaining_s: float, proposed_s: float, *, max_step_s: float) -> tuple[float, bool]:
@@ -192,10 +218,16 @@ int tfs_advance_{tag}(int n_dofs, int n, double* x, double* v, const double* w, 
                       const double* beta, const double* mu, double h, double max_step,
                       double tolerance, double min_step, long long max_steps, double* theta, double* theta_dot,
                       double* theta_ddot) {{
-    casadi_int sz_arg, sz_res, sz_iw, sz_w;
+    casadi_int sz_arg, sz_res, sz_iw, sz_w, pa, pr, pi, pw;
     {fname}_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+    {pname}_work(&pa, &pr, &pi, &pw);
+    if (pa > sz_arg) sz_arg = pa;
+    if (pr > sz_res) sz_res = pr;
+    if (pi > sz_iw) sz_iw = pi;
+    if (pw > sz_w) sz_w = pw;
     const casadi_real* arg[sz_arg > 11 ? sz_arg : 11];
-    casadi_real* res[sz_res > 6 ? sz_res : 6];
+    casadi_real* res[sz_res > 3 ? sz_res : 3];
+    casadi_real* pres[sz_res > 3 ? sz_res : 3];
     casadi_int iw[sz_iw > 0 ? sz_iw : 1];
     casadi_real work[sz_w > 0 ? sz_w : 1];
     double xn[n], vn[n], hs, remaining, proposed, err;
@@ -204,15 +236,10 @@ int tfs_advance_{tag}(int n_dofs, int n, double* x, double* v, const double* w, 
         arg[0] = x + d * n; arg[1] = v + d * n; arg[2] = w + d * n; arg[3] = G + d; arg[4] = theta_R + d;
         arg[5] = tau + d * n; arg[6] = gamma + d; arg[7] = eps + d; arg[8] = beta + d; arg[9] = mu + d;
         arg[10] = &hs;
-        res[0] = xn; res[1] = vn; res[2] = theta + d; res[3] = theta_dot + d; res[4] = theta_ddot + d;
-        res[5] = &err;
+        res[0] = xn; res[1] = vn; res[2] = &err;
+        pres[0] = theta + d; pres[1] = theta_dot + d; pres[2] = theta_ddot + d;
         remaining = h;
         proposed = max_step;
-        if (!(remaining > 0)) {{  /* h = 0: the outputs at the state as it is */
-            hs = 0.0;
-            if ({fname}(arg, res, iw, work, 0)) return 1;
-            continue;
-        }}
         while (remaining > 0) {{
             /* the rule of tfs.stepper.next_step_s */
             double allowed = proposed < max_step ? proposed : max_step;
@@ -233,6 +260,8 @@ int tfs_advance_{tag}(int n_dofs, int n, double* x, double* v, const double* w, 
             remaining = last ? 0.0 : remaining - hs;
             proposed = hs * fac;
         }}
+        /* the plan at the state reached (h = 0: at the state as it is) */
+        if ({pname}(arg, pres, iw, work, 0)) return 1;
     }}
     return 0;
 }}
@@ -270,10 +299,12 @@ class StepperError(RuntimeError):
 @functools.lru_cache(maxsize=None)
 def _compiled(n_primitives: int):
     """ctypes handles ``{feedback: advance, ("rollout", feedback): rollout}`` for N primitives, or None."""
-    funcs = [ros2_step_function(n_primitives, feedback=fb) for fb in (True, False)]
-    stem = f"tfs_step3_n{n_primitives}"
-    drivers = "".join(_DRIVER_C.format(header=f"{stem}.h", fname=f.name(), tag="fb" if fb else "free")
-                      for f, fb in zip(funcs, (True, False)))
+    pairs = [_driver_functions(n_primitives, fb) for fb in (True, False)]
+    funcs = [f for pair in pairs for f in pair]
+    stem = f"tfs_step4_n{n_primitives}"
+    drivers = "".join(_DRIVER_C.format(header=f"{stem}.h", fname=step.name(), pname=plan.name(),
+                                       tag="fb" if fb else "free")
+                      for (step, plan), fb in zip(pairs, (True, False)))
     lib = compile_library(stem, funcs, drivers, what="the TFS step")
     if lib is None:
         return None
