@@ -167,7 +167,10 @@ def _task(job: dict) -> dict:
         except RecordingError as exc:  # m10_s05_e09_angles_inc holds a single frame
             return {"skipped": str(exc)}
         try:
-            res = _score(rec, rates=job.get("rates", False))
+            # the extras of a recording already scored reuse its parameter counts: no second fit unless the rate
+            # consistency at other rates needs the model
+            res = _score(rec, rates=True) if job.get("rates") else (
+                {"params": job["params"]} if "params" in job else _score(rec))
             if job.get("dmp"):
                 res["dmp"] = _dmp_rel(rec.angles_rad, rec.rate_hz, [max(1, n - 3) for n in res["params"]])
             if job.get("noise"):
@@ -254,6 +257,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="worker processes (default: the number of CPUs; 1: in this process)")
     ap.add_argument("--rates-every", type=int, default=10, help="rate consistency at 100 Hz, 1 and 10 kHz on every "
                                                                 "N-th recording (420 Hz on all)")
+    ap.add_argument("--dmp-every", type=int, default=1, help="DMP comparison on every N-th recording")
     ap.add_argument("--noise-every", type=int, default=1, help="noise runs on every N-th recording (0: none)")
     ap.add_argument("--tradeoff-every", type=int, default=20, help="size-accuracy sweep on every N-th recording "
                                                                    "(0: none)")
@@ -276,17 +280,24 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.perf_counter() - t0
 
     # 2. the measurements around it
-    extra_jobs = [{"path": str(f), "rates": args.rates_every > 0 and i % args.rates_every == 0,
-                   "dmp": not args.no_dmp, "noise": args.noise_every > 0 and i % args.noise_every == 0,
-                   "tradeoff": args.tradeoff_every > 0 and i % args.tradeoff_every == 0}
-                  for i, f in enumerate(files)]
-    extra = _pool_map(_task, extra_jobs, args.jobs, "DMP, noise, rates, trade-off")
+    def every(n: int, i: int) -> bool:
+        return n > 0 and i % n == 0
+
+    extra_jobs = [{"path": str(f), "rates": every(args.rates_every, i),
+                   "dmp": not args.no_dmp and every(args.dmp_every, i), "noise": every(args.noise_every, i),
+                   "tradeoff": every(args.tradeoff_every, i), **({"params": p["params"]} if "params" in p else {})}
+                  for i, (f, p) in enumerate(zip(files, plain))]
+    wanted = [i for i, j in enumerate(extra_jobs) if j["rates"] or j["dmp"] or j["noise"] or j["tradeoff"]]
+    done = _pool_map(_task, [extra_jobs[i] for i in wanted], args.jobs, "DMP, noise, rates, trade-off")
+    extra = [{} for _ in files]
+    for i, r in zip(wanted, done):
+        extra[i] = r
 
     per = {"at_420hz": [], "converged": []}
     per_ds = {}
     params, gaps, failures, skipped, worst, gap_names = [], [], [], [], [], []
     rate_gaps = {f"{r:g}": [] for r in CONSISTENCY_RATES_HZ}
-    dmp, noise = [], {f"{s:g}": {"rmse_deg": [], "max_abs_rad": []} for s in NOISE_DEG}
+    dmp, ours_dmp, noise = [], [], {f"{s:g}": {"rmse_deg": [], "max_abs_rad": []} for s in NOISE_DEG}
     trade = {f"{t:g}": {"params": [], "err": []} for t in TRADEOFF_TOLERANCES}
     trade_dmp = {str(n): [] for n in TRADEOFF_DMP_WEIGHTS}
     for f, res, ext in zip(files, plain, extra):
@@ -309,6 +320,8 @@ def main(argv: list[str] | None = None) -> int:
         for r, g in ext.get("gaps_deg", {}).items():
             rate_gaps[r].append(g)
         dmp.extend(e for e, mv in zip(ext.get("dmp", []), moving) if mv)
+        if "dmp" in ext:
+            ours_dmp.extend(e for e, mv in zip(res["converged"], moving) if mv)
         for s, v in ext.get("noise", {}).items():
             noise[s]["rmse_deg"].extend(e for e, mv in zip(v["rmse_deg"], moving) if mv)
             noise[s]["max_abs_rad"].append(v["max_abs_rad"])
@@ -334,6 +347,8 @@ def main(argv: list[str] | None = None) -> int:
         "failures": failures,
         "worst_10": [f"{e * 100:.3f}% {name}" for e, name in sorted(worst)[-10:]],
         "total_time_s": wall,
+        "every": {"rates": args.rates_every, "dmp": 0 if args.no_dmp else args.dmp_every, "noise": args.noise_every,
+                  "tradeoff": args.tradeoff_every},
         "jobs": args.jobs,
         "fit_cpu_time_s": float(sum(r.get("fit_s", 0.0) for r in plain)),
         "noise": {s: {"median_rmse_deg": float(np.median(v["rmse_deg"])) if v["rmse_deg"] else None,
@@ -342,7 +357,7 @@ def main(argv: list[str] | None = None) -> int:
                       "dof_trials": len(v["rmse_deg"])} for s, v in noise.items()},
     }
     if not args.no_dmp:
-        result["movement_primitives_dmp_same_params"] = _stats(dmp)
+        result["movement_primitives_dmp_same_params"] = {**_stats(dmp), "ours_same_dofs": _stats(ours_dmp)}
     if any(v["err"] for v in trade.values()):
         ours_pts = {t: {"params_median": float(np.median(v["params"])), **_stats(v["err"])}
                     for t, v in trade.items() if v["err"]}
