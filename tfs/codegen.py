@@ -3,13 +3,17 @@
 The equations exist once, as CasADi SX graphs (:mod:`tfs.dynamics`); where a graph is evaluated in a hot loop
 (the stepper's tick, the per-piece stability check of a fit), CasADi's code generator turns it into C, which
 is compiled with the system's C compiler into a shared library under the cache folder (``$TFS_CACHE_DIR``,
-else ``$XDG_CACHE_HOME/tfs`` or ``~/.cache/tfs``), keyed by a hash of the source, the compiler and the flags.
+else ``$XDG_CACHE_HOME/tfs`` or ``~/.cache/tfs``), keyed by a hash of the source, the compiler and the flags. An entry is loaded only when its checksum
+marker (written after the library is complete) matches its bytes; a partial or corrupt entry is rebuilt. When the
+cache folder cannot be written, a temporary folder of the process serves instead, and when that fails too,
+CasADi evaluation (one warning each).
 Without a compiler :func:`compile_library` returns None (a failed compile also warns) and callers fall back to
 CasADi's own evaluation of the same graph (same numbers to round-off).
 """
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import hashlib
 import os
@@ -23,6 +27,8 @@ from typing import Sequence
 
 import casadi as ca
 import numpy as np
+
+from .files import atomic_path, atomic_write
 
 __all__ = ["CodegenWarning", "cache_dir", "compiler", "compile_library", "CompiledFunction", "compiled_functions"]
 
@@ -51,11 +57,72 @@ def compiler() -> str | None:
     return None
 
 
+MARKER_SUFFIX = ".sha256"
+"""A cache entry ``NAME.so`` is trusted only beside ``NAME.so.sha256`` holding its SHA-256, written after the
+library is complete; an entry without it, or whose bytes do not match, is rebuilt (never loaded)."""
+
+_session_folder: Path | None = None
+_warned: set[str] = set()
+
+
+def _warn_once(message: str) -> None:
+    if message not in _warned:
+        _warned.add(message)
+        warnings.warn(message, CodegenWarning, stacklevel=4)
+
+
+def _temporary_cache() -> Path:
+    """A folder of this process for compiled libraries, removed when it exits."""
+    global _session_folder
+    if _session_folder is None or not _session_folder.is_dir():
+        _session_folder = Path(tempfile.mkdtemp(prefix="tfs-cache-"))
+        atexit.register(shutil.rmtree, _session_folder, ignore_errors=True)
+    return _session_folder
+
+
+def _writable(folder: Path) -> str | None:
+    """None if ``folder`` is (or could be made) a writable folder, else the reason."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return "not writable"
+    return None
+
+
+def _load_verified(lib_path: Path) -> ctypes.CDLL | None:
+    """The library at ``lib_path`` if its marker matches its bytes, else None (missing, partial or corrupt)."""
+    try:
+        expected = lib_path.with_name(lib_path.name + MARKER_SUFFIX).read_text().strip()
+        actual = hashlib.sha256(lib_path.read_bytes()).hexdigest()
+    except (OSError, UnicodeDecodeError):
+        return None
+    if expected != actual:
+        return None
+    try:
+        return ctypes.CDLL(str(lib_path))
+    except OSError:
+        return None
+
+
+def _store(built: Path, lib_path: Path) -> None:
+    """Copy the library ``built`` into the cache, then its marker (each atomically: a concurrent process finds
+    either no entry, an entry it rebuilds, or a complete one)."""
+    with atomic_path(lib_path) as tmp:
+        shutil.copyfile(built, tmp)
+    atomic_write(lib_path.with_name(lib_path.name + MARKER_SUFFIX),
+                 hashlib.sha256(built.read_bytes()).hexdigest() + "\n")
+
+
 def compile_library(stem: str, functions: Sequence[ca.Function], extra_c: str = "", *,
                     what: str = "generated code") -> ctypes.CDLL | None:
     """Generate C for ``functions`` (one file ``stem.c`` with header ``stem.h``), add ``extra_c`` (it may
-    ``#include "stem.h"``), compile and load it; cached by content hash. None (with a warning) when no compiler
-    is found or compiling fails."""
+    ``#include "stem.h"``), compile and load it; cached by content hash and verified before it is loaded.
+
+    The cache is :func:`cache_dir`; when it cannot be written the library goes to a temporary folder of this
+    process, and when that fails too the caller falls back to CasADi evaluation, each with one warning.
+    None (with a warning) when no compiler is found or compiling fails."""
     cc = compiler()
     if cc is None:  # the caller says so (or stays quiet where only speed is at stake)
         return None
@@ -67,23 +134,42 @@ def compile_library(stem: str, functions: Sequence[ca.Function], extra_c: str = 
         source = Path(tmp, f"{stem}.c").read_text()
         header = Path(tmp, f"{stem}.h").read_text()
         key = hashlib.sha256((source + header + extra_c + cc + " ".join(FLAGS) + sys.platform).encode()).hexdigest()[:16]
-        lib_path = cache_dir() / f"{stem}_{key}.so"
-        if not lib_path.exists():
-            srcs = [str(Path(tmp, f"{stem}.c"))]
-            if extra_c:
-                Path(tmp, "extra.c").write_text(extra_c)
-                srcs.append(str(Path(tmp, "extra.c")))
-            out = Path(tmp, "lib.so")
-            proc = subprocess.run([cc, *FLAGS, "-o", str(out), *srcs], capture_output=True, text=True)
-            if proc.returncode != 0:
-                warnings.warn(f"compiling {what} failed ({cc}): {proc.stderr.strip()[:500]}; falling back to "
-                              "CasADi evaluation (slower)", CodegenWarning, stacklevel=3)
-                return None
-            lib_path.parent.mkdir(parents=True, exist_ok=True)
-            tmp_lib = lib_path.with_suffix(f".{os.getpid()}.tmp")
-            shutil.copyfile(out, tmp_lib)
-            os.replace(tmp_lib, lib_path)  # atomic: concurrent processes never load a half-written library
-    return ctypes.CDLL(str(lib_path))
+        name = f"{stem}_{key}.so"
+        cached = _load_verified(cache_dir() / name)
+        if cached is not None:
+            return cached
+        srcs = [str(Path(tmp, f"{stem}.c"))]
+        if extra_c:
+            Path(tmp, "extra.c").write_text(extra_c)
+            srcs.append(str(Path(tmp, "extra.c")))
+        out = Path(tmp, "lib.so")
+        proc = subprocess.run([cc, *FLAGS, "-o", str(out), *srcs], capture_output=True, text=True)
+        if proc.returncode != 0:
+            warnings.warn(f"compiling {what} failed ({cc}): {proc.stderr.strip()[:500]}; falling back to "
+                          "CasADi evaluation (slower)", CodegenWarning, stacklevel=3)
+            return None
+        reasons = []
+        for folder in (cache_dir(), None):
+            try:
+                folder = _temporary_cache() if folder is None else folder
+                reason = _writable(folder)
+                if reason is None:
+                    _store(out, folder / name)
+                    lib = _load_verified(folder / name)
+                    if lib is not None:
+                        break
+                    reason = "the stored library does not load"
+            except OSError as exc:
+                reason = exc.strerror or str(exc)
+            reasons.append(f"{folder}: {reason}")
+        else:
+            _warn_once(f"the compile cache cannot be written ({'; '.join(reasons)}); {what} falls back to CasADi "
+                       "evaluation (slower)")
+            return None
+    if reasons:
+        _warn_once(f"the compile cache {reasons[0]}; compiled code goes to a temporary folder for this run "
+                   "(set TFS_CACHE_DIR to a writable folder to keep it)")
+    return lib
 
 
 class CompiledFunction:

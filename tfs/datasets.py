@@ -84,6 +84,7 @@ m07-m10 file, correct and incorrect, under a data root laid out as ``/work/share
 
 from __future__ import annotations
 
+import io
 import os
 import re
 import warnings
@@ -94,6 +95,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .files import InputFileError, read_text
 from .io_csv import read_csv, read_table
 from .recording import (
     ARM_DOFS_LEFT,
@@ -424,9 +426,11 @@ def load_ui_prmd(
     if joints is not None and all_columns:
         raise RecordingError(f"{p}: pass either joints=[...] or all_columns=True, not both")
     try:
-        data = np.loadtxt(p, delimiter=",", ndmin=2)
+        data = np.loadtxt(io.StringIO(read_text(p, what="UI-PRMD angle file")), delimiter=",", ndmin=2)
     except FileNotFoundError:
         raise RecordingError(f"{p}: file not found") from None
+    except InputFileError as exc:
+        raise RecordingError(str(exc)) from None
     except (ValueError, OSError, EOFError) as exc:
         raise RecordingError(f"{p}: not a UI-PRMD angle file (comma-separated numbers): {exc}") from None
     ncol = data.shape[1]
@@ -493,8 +497,8 @@ def _detect_format(p: str) -> str:
         if _UE_ADL_NAME.match(os.path.basename(p)):
             return "ue-adl"
         try:
-            with open(p, encoding="utf-8-sig") as fh:
-                first = fh.readline()
+            with open(p, encoding="utf-8-sig", errors="replace") as fh:
+                first = fh.readline(1 << 16)  # the header only, never a whole stream
         except OSError:
             return "csv"
         if UE_ADL_COLUMNS["shoulder_flexion"] in first:

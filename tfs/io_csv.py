@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .files import InputFileError, atomic_write, read_text
 from .recording import MIN_SAMPLES, MissingJointsError, Recording, RecordingError, format_ranges, to_radians
 
 __all__ = ["TIME_COLUMNS", "Table", "read_csv", "read_table", "write_csv"]
@@ -61,15 +62,13 @@ class Table:
         return row + 2
 
 
-def read_table(path: str | os.PathLike[str], *, encoding: str = "utf-8-sig") -> Table:
+def read_table(path: str | os.PathLike[str]) -> Table:
     """Read a numeric CSV file with one header row.
 
     Parameters
     ----------
     path : path-like
-        The file.
-    encoding : str
-        Text encoding; the default strips a UTF-8 byte-order mark.
+        The file (UTF-8; a byte-order mark is stripped; read bounded by :data:`tfs.files.MAX_INPUT_BYTES`).
 
     Returns
     -------
@@ -78,17 +77,16 @@ def read_table(path: str | os.PathLike[str], *, encoding: str = "utf-8-sig") -> 
     Raises
     ------
     RecordingError
-        For an empty file, a ragged row, an empty or duplicate header name, or a cell that is not a number
+        For a file too large, binary or not UTF-8, an empty file, a ragged row, an empty or duplicate header name, or a cell that is not a number
         (naming the line and column).
     """
     p = str(path)
     try:
-        with open(p, encoding=encoding, newline="") as fh:
-            text = fh.read()
+        text = read_text(p, what="CSV file")
     except FileNotFoundError:
         raise RecordingError(f"{p}: file not found") from None
-    except UnicodeDecodeError as exc:
-        raise RecordingError(f"{p}: not {encoding} text ({exc})") from None
+    except InputFileError as exc:
+        raise RecordingError(str(exc)) from None
     lines = text.splitlines()
     while lines and not lines[-1].strip():
         lines.pop()
@@ -317,6 +315,4 @@ def write_csv(
     for row in table.tolist():
         buf.write(",".join(map(repr, row)))
         buf.write("\n")
-    out = Path(p)
-    out.write_text(buf.getvalue(), encoding="utf-8")
-    return out
+    return atomic_write(p, buf.getvalue())

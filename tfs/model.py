@@ -68,11 +68,12 @@ import numpy as np
 
 from . import __version__
 from .driver import ChainPiece, run_chain
+from .files import atomic_write, load_json
 from .stepper import StepperError
 from .learning import DEFAULT_RELATIVE_RIDGE, fit_constrained, primitive_regressors, savgol_velocity
 from .params import PAPER, ParameterError, TFSParams, settings_kwargs
 from .noise import SMOOTH_POLYORDER, noise_sigma_rad, smooth_to_noise
-from .recording import RecordingWarning, format_ranges
+from .recording import RecordingWarning, format_ranges, implausible_angle
 from .segmentation import DEFAULT_SEGMENTATION, SegmentationSettings, segment
 
 __all__ = [
@@ -530,6 +531,9 @@ class MovementModel:
         for key, value in goals.items():
             d = self.dof_index(key)
             new = _real(f"goal of {self.joint_names[d]}", value)
+            problem = implausible_angle(new)
+            if problem:
+                raise ModelError(f"goal of {self.joint_names[d]}: {problem}")
             s = segs[k]
             base_a = self.start[d] if k == 0 else segs[k - 1].goal[d]
             dof = _remap_dof(s.pieces[d], float(s.start[d]), float(s.goal[d]), float(s.start[d]), new, base_a,
@@ -1034,22 +1038,16 @@ def save_model(model: MovementModel, path: str | os.PathLike) -> Path:
     """Write ``model`` as JSON (floats as shortest round-trip repr: load gives identical numbers)."""
     if not isinstance(model, MovementModel):
         raise ModelError(f"save_model needs a MovementModel, got {type(model).__name__}")
-    out = Path(path)
-    out.write_text(json.dumps(model_to_dict(model), indent=1, allow_nan=False) + "\n", encoding="utf-8")
-    return out
+    return atomic_write(path, json.dumps(model_to_dict(model), indent=1, allow_nan=False) + "\n")
 
 
 def load_model(path: str | os.PathLike) -> MovementModel:
     """Read and validate a model file written by :func:`save_model`; raises :class:`ModelError` with the reason."""
     p = str(path)
     try:
-        text = Path(p).read_text(encoding="utf-8")
+        data = load_json(p, what="model file")
     except FileNotFoundError:
         raise ModelError(f"{p}: model file not found") from None
-    except UnicodeDecodeError as exc:
-        raise ModelError(f"{p}: not UTF-8 text ({exc})") from None
-    try:
-        data = json.loads(text, parse_constant=lambda c: (_ for _ in ()).throw(ModelError(f"{p}: {c} in model")))
-    except json.JSONDecodeError as exc:
-        raise ModelError(f"{p}: not valid JSON ({exc.msg} at line {exc.lineno} column {exc.colno})") from None
+    except ValueError as exc:
+        raise ModelError(str(exc)) from None
     return model_from_dict(data, where=p)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .files import atomic_path
+
 
 def pyplot():
     """matplotlib.pyplot on the Agg backend (no screen needed)."""
@@ -16,11 +18,13 @@ def pyplot():
 
 
 def save_figure(fig, path, *, dpi: int = 100) -> Path:
-    """Write ``fig`` to ``path`` (PNG; parent folders created), close it, return the path."""
+    """Write ``fig`` to ``path`` (PNG, atomically; the folder must exist), close it, return the path."""
     import matplotlib.pyplot as plt
 
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
+    finally:
+        plt.close(fig)
     return path

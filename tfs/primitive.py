@@ -14,6 +14,7 @@ import numpy as np
 
 from .learning import DEFAULT_RELATIVE_RIDGE, LearningError, RecursiveLeastSquares, fit_constrained, primitive_regressors, savgol_velocity
 from .params import PAPER, TFSParams
+from .recording import implausible_angle
 from .stepper import Stepper
 
 __all__ = ["MovementPrimitive", "Rollout", "PlanState"]
@@ -72,6 +73,11 @@ class MovementPrimitive:
         start = _vector("start", self.start)
         D = start.size
         goal = _vector("goal", self.goal, D)
+        for name, arr, span in (("start", start, False), ("goal", goal, True)):
+            for d, value in enumerate(arr):
+                problem = implausible_angle(value, span=span)
+                if problem:
+                    raise ValueError(f"{name}[{d}] {problem}")
         w = np.asarray(self.weights, dtype=float)
         if w.ndim == 1 and D == 1:
             w = w[None, :]

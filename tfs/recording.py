@@ -27,6 +27,7 @@ them into file lines.
 from __future__ import annotations
 
 import hashlib
+import math
 import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
@@ -46,6 +47,7 @@ __all__ = [
     "RecordingWarning",
     "SPIKE_SPEED_RAD_S",
     "format_ranges",
+    "implausible_angle",
     "to_radians",
 ]
 
@@ -122,6 +124,22 @@ def format_ranges(indices: Iterable[int], *, offset: int = 0, limit: int = 6) ->
     if len(ranges) > limit:
         parts.append(f"... ({len(ranges) - limit} more)")
     return ", ".join(parts)
+
+
+def implausible_angle(value_rad: float, *, span: bool = False) -> str | None:
+    """Why ``value_rad`` cannot be a joint angle (or, with ``span``, a range of motion) in radians, or None.
+
+    The rule every input declared in radians follows (recordings, goals, starts): finite, and \|value\| at most
+    :data:`MAX_PLAUSIBLE_RAD`; the message gives the limit and the value read as degrees, for the unit hint.
+    """
+    v = float(value_rad)
+    if not math.isfinite(v):
+        return f"{v!r} is not a finite angle"
+    if abs(v) > MAX_PLAUSIBLE_RAD:
+        what = "moves by" if span else "is"
+        return (f"{what} {v:.4g} rad, which no joint can (limit {MAX_PLAUSIBLE_RAD} rad); if it is in degrees, "
+                f"that is {math.radians(v):.4g} rad")
+    return None
 
 
 def to_radians(values: np.ndarray, unit: str, *, where: str, column_names: Sequence[str] | None = None) -> np.ndarray:

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from .files import atomic_write, ensure_folder
+
 __all__ = ["Report", "Section", "StageFailure", "run_stage"]
 
 
@@ -77,11 +79,10 @@ class Report:
     # -- writers ------------------------------------------------------------------------------------------------
     def write(self, out_dir: str | Path) -> tuple[Path, Path]:
         """Write ``report.html`` (self-contained) and ``report.md`` (images referenced beside it)."""
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
+        out = ensure_folder(out_dir)
         html_path, md_path = out / "report.html", out / "report.md"
-        html_path.write_text(self._html(), encoding="utf-8")
-        md_path.write_text(self._markdown(out), encoding="utf-8")
+        atomic_write(html_path, self._html())
+        atomic_write(md_path, self._markdown(out))
         return html_path, md_path
 
     def _markdown(self, out: Path) -> str:

@@ -119,6 +119,7 @@ import numpy as np
 from scipy.signal import find_peaks
 
 from . import __version__
+from .files import atomic_write, load_json
 from .learning import null_space_basis, primitive_regressors, savgol_velocity
 from .params import PAPER, settings_kwargs
 
@@ -901,9 +902,7 @@ def reference_from_dict(data: dict, *, where: str = "reference") -> Reference:
 
 def save_reference(ref: Reference, path: str | os.PathLike) -> Path:
     """Write ``ref`` as JSON."""
-    out = Path(path)
-    out.write_text(json.dumps(reference_to_dict(ref), allow_nan=False) + "\n", encoding="utf-8")
-    return out
+    return atomic_write(path, json.dumps(reference_to_dict(ref), allow_nan=False) + "\n")
 
 
 def reference_from_model(model, *, name: str | None = None, settings: TrainerSettings = DEFAULT_TRAINER) -> Reference:
@@ -923,11 +922,11 @@ def load_reference(path: str | os.PathLike) -> Reference:
     """Read a reference file, or a ``tfs fit`` model file (turned into a one-demonstration reference)."""
     p = str(path)
     try:
-        data = json.loads(Path(p).read_text(encoding="utf-8"))
+        data = load_json(p, what="reference file")
     except FileNotFoundError:
         raise TrainerError(f"{p}: reference file not found") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise TrainerError(f"{p}: not a JSON reference ({exc})") from None
+    except ValueError as exc:
+        raise TrainerError(str(exc)) from None
     if isinstance(data, dict) and data.get("format") == "tfs-movement-model":
         from .model import model_from_dict
 
