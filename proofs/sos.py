@@ -226,6 +226,7 @@ def _describe(system: str, tau_range, kp, kd) -> tuple[str, str]:
 
 
 def main(argv=None) -> int:
+    from tfs.files import atomic_write
     from tfs.params import PAPER, TFSParams
 
     ap = argparse.ArgumentParser(prog="python -m proofs.sos", description=__doc__.splitlines()[0])
@@ -246,7 +247,7 @@ def main(argv=None) -> int:
         cert = search_certificate(system, params, tau_range=tr)
         claim, rng = _describe(system, (cert["tau_range"][0], cert["tau_range"][1]), 400, 40)
         cert = {"claim": claim, "range": rng, "tau_must_cover_params": system == "primitive", **cert}
-        (args.out / f"{name}.json").write_text(json.dumps(cert, indent=1))
+        atomic_write(args.out / f"{name}.json", json.dumps(cert, indent=1))
         print(f"{name}: ok in {time.perf_counter() - t0:.2f} s")
     return 0
 

@@ -34,12 +34,13 @@ limits.
 from __future__ import annotations
 
 import math
-import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from tfs.files import atomic_write
 
 __all__ = [
     "WATER_DENSITY_KG_M3",
@@ -268,10 +269,7 @@ def write_body_urdf(path: str | Path | None = None, *, height_m: float = 1.75, m
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.is_file() and path.read_text() == text:
         return path
-    tmp = path.with_suffix(f".{os.getpid()}.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-    return path
+    return atomic_write(path, text)
 
 
 def load_body(*, height_m: float = 1.75, mass_kg: float = 75.0, density_kg_m3: float = WATER_DENSITY_KG_M3,

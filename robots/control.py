@@ -414,6 +414,19 @@ def integrate_held_torque(robot: Robot, q, qd, tau, *, duration_s: float, steps:
     return q, v
 
 
+_OFF_PLAN_RAD = 0.5
+"""A planner that fails while a driven joint is this far (29 deg) or further from the plan fails because of the
+robot: the plant was driven off course (a push too strong, control too coarse), not because of the model."""
+
+
+def _diverged(t_s: float, off_plan_rad: float) -> str:
+    how = ("its state is no longer finite" if not math.isfinite(off_plan_rad)
+           else f"a joint is {math.degrees(off_plan_rad):.3g} deg off the plan")
+    return (f"the robot diverged at t = {t_s:.3f} s ({how}, further than the TFS can follow): the pushes are too "
+            "strong, or the control rate or the plant substeps too low for these gains; lower the push force, or "
+            "raise the rate or the substeps")
+
+
 def simulate(robot: Robot, joint_map: JointMap, planner: Planner, *, duration_s: float, rate_hz: float = 420.0,
              kp=400.0, kd=40.0, pushes=(), torque_limits=None, substeps: int = 1,
              integrator: str = "semi_implicit_euler", q0=None, qd0=None,
@@ -529,7 +542,13 @@ def simulate(robot: Robot, joint_map: JointMap, planner: Planner, *, duration_s:
     for k in range(K):
         X[k] = x
         theta_R = q[idx] if ident else sign * (q[idx] - off)
-        th, thd, thdd = planner.step(theta_R)
+        try:
+            th, thd, thdd = planner.step(theta_R)
+        except (ValueError, RuntimeError) as exc:
+            off_plan = np.abs(theta_R - TH[k - 1]) if k else np.zeros(n)
+            if not (np.all(np.isfinite(off_plan)) and np.all(off_plan < _OFF_PLAN_RAD)):
+                raise RobotError(_diverged(k * dt, float(np.max(np.nan_to_num(off_plan, nan=np.inf))))) from exc
+            raise
         if k == 0:
             for name, arr in (("theta", th), ("theta_d", thd), ("theta_dd", thdd)):
                 if np.shape(arr) != (n,):
@@ -587,6 +606,8 @@ def simulate(robot: Robot, joint_map: JointMap, planner: Planner, *, duration_s:
     if progress is not None and K % progress_every:
         progress(K * dt, K * dt)
 
+    if not np.all(np.isfinite(X)):
+        raise RobotError(_diverged(float(np.argmax(~np.all(np.isfinite(X), axis=1))) * dt, math.inf))
     Q, V = X[:, :nq], X[:, nq:]
     bad = ~(np.all(np.isfinite(X), axis=1) & np.all(np.isfinite(TAU), axis=1) & np.all(np.isfinite(TH), axis=1))
     if bad.any() or not np.all(np.isfinite(q)):

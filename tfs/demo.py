@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .files import ensure_folder
 from . import __version__
 from .params import PAPER, TFSParams
 from .report import Report, run_stage
@@ -67,7 +68,7 @@ def prepare_output(out_dir: str | Path, *, force: bool) -> Path:
     if out.exists() and any(out.iterdir()) and not force:
         raise OutputExistsError(f"output folder {out} exists and is not empty; choose another with -o or pass "
                                 "--force to overwrite it")
-    (out / "figures").mkdir(parents=True, exist_ok=True)
+    ensure_folder(ensure_folder(out) / "figures")
     return out
 
 

@@ -23,7 +23,7 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 __all__ = ["MAX_INPUT_BYTES", "InputFileError", "OutputPathError", "atomic_path", "atomic_write",
-           "ensure_folder", "load_json", "read_bytes", "read_text", "refuse_overwriting", "same_file"]
+           "ensure_folder", "load_json", "output_folder", "read_bytes", "read_text", "refuse_overwriting", "same_file"]
 
 MAX_INPUT_BYTES = 512 * 1024 * 1024
 """Largest input file read [bytes] (512 MiB: a 10-minute full-body recording is ~60 MiB of text)."""
@@ -40,7 +40,10 @@ class OutputPathError(ValueError):
     """An output path that cannot be written (its folder is missing, it is a folder, it is one of the inputs)."""
 
 
-def _folder_of(target: Path) -> Path:
+def output_folder(target: str | os.PathLike[str]) -> Path:
+    """The folder ``target`` will be written into; :class:`OutputPathError` when it does not exist or
+    ``target`` is a folder (checked by every writer, and by commands before they start work)."""
+    target = Path(target)
     folder = target.parent if str(target.parent) else Path(".")
     if target.is_dir():
         raise OutputPathError(f"{target}: is a folder; name a file to write")
@@ -64,7 +67,7 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
         If the folder of ``path`` does not exist or ``path`` is a folder.
     """
     target = Path(os.path.realpath(path)) if os.path.islink(path) else Path(path)
-    folder = _folder_of(target)
+    folder = output_folder(target)
     suffix = "".join(target.suffixes[-2:])  # keeps .png / .csv / .txt.gz for writers that go by the extension
     fd, tmp_name = tempfile.mkstemp(prefix=TEMP_PREFIX + target.name[:40] + ".", suffix=suffix, dir=folder)
     os.close(fd)

@@ -73,7 +73,7 @@ from .stepper import StepperError
 from .learning import DEFAULT_RELATIVE_RIDGE, fit_constrained, primitive_regressors, savgol_velocity
 from .params import PAPER, ParameterError, TFSParams, settings_kwargs
 from .noise import SMOOTH_POLYORDER, noise_sigma_rad, smooth_to_noise
-from .recording import RecordingWarning, format_ranges, implausible_angle
+from .recording import SPIKE_SPEED_RAD_S, RecordingWarning, format_ranges, implausible_angle
 from .segmentation import DEFAULT_SEGMENTATION, SegmentationSettings, segment
 
 __all__ = [
@@ -812,6 +812,30 @@ def stretch_velocity(Q, rate_hz: float, window_s: float, jumps) -> np.ndarray:
     return out
 
 
+MAX_FAST_STEP_FRACTION = 0.5
+"""A recording in which more than this fraction of the steps of every DOF is faster than
+:data:`tfs.recording.SPIKE_SPEED_RAD_S` (2000 deg/s) is no human movement at its stated rate: the rate (or the
+time column's unit) is wrong, and the fit refuses it instead of fitting a movement a thousand times too fast."""
+
+
+def _check_sampling(recording, where: str) -> None:
+    """Refuse a recording whose sampling rate cannot be right (a time column in milliseconds, a wrong --rate)."""
+    from .stepper import MAX_RATE_HZ, MIN_RATE_HZ
+
+    rate = float(recording.rate_hz)
+    if not MIN_RATE_HZ <= rate <= MAX_RATE_HZ:
+        hint = ("; is the time column in milliseconds? it must be in seconds" if rate < MIN_RATE_HZ else "")
+        raise FitError(f"{where}: sampled at {rate:g} Hz (time step {1.0 / rate:g} s), outside the {MIN_RATE_HZ:g} to "
+                       f"{MAX_RATE_HZ:g} Hz a movement model is stepped at{hint}")
+    speed = np.abs(np.diff(np.asarray(recording.angles_rad, dtype=float), axis=0)) * rate
+    if speed.shape[0] >= 2:
+        fast = np.mean(speed > SPIKE_SPEED_RAD_S, axis=0)
+        if np.all(fast > MAX_FAST_STEP_FRACTION):
+            raise FitError(f"{where}: at {rate:g} Hz, {100 * float(fast.min()):.0f} % or more of every DOF's steps "
+                           f"are faster than {math.degrees(SPIKE_SPEED_RAD_S):.0f} deg/s, which no human joint "
+                           "moves: the sampling rate is wrong (check --rate, or that the time column is in seconds)")
+
+
 def fit_model(recording, *, settings: FitSettings = DEFAULT_FIT, params: TFSParams = PAPER,
               source: str | None = None, force: bool = False) -> MovementModel:
     """Fit a multi-joint movement model to a recording (module docstring).
@@ -833,6 +857,7 @@ def fit_model(recording, *, settings: FitSettings = DEFAULT_FIT, params: TFSPara
     MovementModel — its replay at any rate is the converged solution the fit matched to the recording.
     """
     raw = np.asarray(recording.angles_rad, dtype=float)
+    _check_sampling(recording, recording.source if source is None else source)
     # The median-step rate of float time stamps is off by round-off (99.99999999999991 Hz for 100 Hz files): the
     # model keeps the rate rounded to 1e-9 relative, so that piece instants are whole sample counts / rate.
     rate = float(recording.rate_hz)

@@ -137,8 +137,9 @@ def implausible_angle(value_rad: float, *, span: bool = False) -> str | None:
         return f"{v!r} is not a finite angle"
     if abs(v) > MAX_PLAUSIBLE_RAD:
         what = "moves by" if span else "is"
-        return (f"{what} {v:.4g} rad, which no joint can (limit {MAX_PLAUSIBLE_RAD} rad); if it is in degrees, "
-                f"that is {math.radians(v):.4g} rad")
+        hint = (f"; if it is in degrees, that is {math.radians(v):.4g} rad"
+                if abs(math.radians(v)) <= MAX_PLAUSIBLE_RAD else "")
+        return f"{what} {v:.4g} rad, which no joint can (limit {MAX_PLAUSIBLE_RAD} rad){hint}"
     return None
 
 

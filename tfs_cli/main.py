@@ -1,22 +1,41 @@
-"""The ``tfs`` command line. Each sub-command lives in :mod:`tfs.commands` and registers itself."""
+"""The ``tfs`` command line. Each sub-command lives in :mod:`tfs_cli.commands` and registers itself.
+
+One error path: every failure a user can meet is one line on stderr, ``tfs COMMAND: error: ...``, naming the
+input and what to do. Exit status 0 on success, 1 when the work failed (an input file that cannot be used, a fit
+that misses its recording, a verification that fails), 2 for a usage error found before any work (an option
+value that cannot be right, an output that is one of the inputs, an output folder that does not exist), 130 on
+Ctrl-C. Warnings are one line each too (``tfs COMMAND: warning: ...``).
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
 import sys
+import warnings
 
 from tfs import __version__
+from tfs.files import OutputPathError
+from .checks import UsageError
 from .commands import COMMAND_MODULES
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line usage error (exit status 2) that points at ``--help``."""
+
+    def error(self, message: str):
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="tfs",
         description="Trajectory Formation System (Ijspeert, Nakanishi & Schaal 2001): learn, replay, simulate, verify.",
     )
     parser.add_argument("--version", action="version", version=f"tfs {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
         try:
             module = importlib.import_module(f".commands.{name}", __package__)
@@ -28,17 +47,56 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _show_warning(prog: str):
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"{prog}: warning: {_one_line(message)}", file=sys.stderr)
+    return show
+
+
+def _failure(exc: BaseException) -> tuple[int, str]:
+    """Exit status and message for an exception that ends a command."""
+    if isinstance(exc, (UsageError, OutputPathError)):
+        return EXIT_USAGE, str(exc)
+    if isinstance(exc, (ValueError, TypeError, OSError)):
+        return EXIT_FAILED, str(exc) or type(exc).__name__
+    if isinstance(exc, MemoryError):
+        return EXIT_FAILED, "out of memory; the input or the options ask for more samples than this machine holds"
+    if isinstance(exc, RecursionError):
+        return EXIT_FAILED, "an input is nested too deeply to be read"
+    return EXIT_FAILED, (f"internal error {type(exc).__name__}: {exc} (a bug: please report it with the command "
+                         "line)")
+
+
 def main(argv: list[str] | None = None) -> int:
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # before the command started (while importing)
+        print("\ntfs: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
-        return 2
-    try:
-        return int(args.func(args) or 0)
-    except (ValueError, TypeError, OSError) as exc:
-        print(f"tfs {args.command}: error: {exc}", file=sys.stderr)
-        return 1
+        return EXIT_USAGE
+    prog = f"tfs {args.command}"
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning(prog)
+        try:
+            return int(args.func(args) or 0)
+        except KeyboardInterrupt:
+            print(f"\n{prog}: interrupted", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        except Exception as exc:  # every failure is one line; a bug says so
+            code, message = _failure(exc)
+            print(f"{prog}: error: {_one_line(message)}", file=sys.stderr)
+            return code
 
 
 if __name__ == "__main__":

@@ -13,6 +13,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from ..checks import UsageError, check_outputs
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("compare", help="score an execution against a reference (Virtual Trainer)",
@@ -32,11 +34,13 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    import sys
-
     from tfs import trainer as T
     from tfs.datasets import UI_PRMD_TRAINER_JOINTS, load_recording, load_recording_for
 
+    inputs = [("REC", p) for p in args.paths] + [("--incorrect", p) for p in args.incorrect]
+    if args.references is not None and args.references.is_dir():
+        inputs += [("--references", p) for p in sorted(args.references.glob("*.json"))]
+    check_outputs([("--make-reference", args.make_reference), ("--plot", args.plot)], inputs)
     if args.make_reference is not None:
         joints = None
         if args.joints is not None:
@@ -49,12 +53,9 @@ def run(args) -> int:
               f"{ref.n_segments} segment(s), joints {', '.join(ref.joint_names)}")
         return 0
     if len(args.paths) != 2:
-        print("tfs compare: give REFERENCE.json RECORDING (or --make-reference OUT.json REC ...)", file=sys.stderr)
-        return 2
+        raise UsageError("give REFERENCE.json RECORDING (or --make-reference OUT.json REC ...)")
     if args.joints is not None:
-        print("tfs compare: --joints applies with --make-reference; a reference scores its own joints",
-              file=sys.stderr)
-        return 2
+        raise UsageError("--joints applies with --make-reference; a reference scores its own joints")
     ref = T.load_reference(args.paths[0])
     rec = load_recording_for(args.paths[1], ref.joint_names)
     refs = T.load_references(args.references) if args.references is not None else ()

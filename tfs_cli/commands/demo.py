@@ -4,6 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..checks import check_outputs
+
+
+OUTPUT_FILES = ("report.html", "report.md", "model.json")
+"""The files a demo or report writes into its folder (figures go to ``figures/``)."""
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("demo", help="fit, verify, simulate and report on the bundled recording",
@@ -19,6 +25,7 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from tfs.demo import DemoSettings, run_demo
 
+    check_outputs([("-o", args.output / name) for name in OUTPUT_FILES], [("--recording", args.recording)])
     _, failures = run_demo(args.output, settings=DemoSettings(quick=args.quick), force=args.force,
                            recording_path=args.recording)
     for f in failures:

@@ -5,18 +5,20 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..checks import check_outputs, positive_hz
+
 
 def register(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser("fit", help="fit a movement model to a recording",
                               description="Segment a recording at its zero-velocity points and fit every segment "
                                           "(paper §2.2, §3.4); write the model as JSON.")
     p.add_argument("recording", help="recording file (our CSV, a UE-ADL .csv or a UI-PRMD .txt[.gz])")
-    p.add_argument("-o", "--output", required=True, help="model file to write (JSON)")
+    p.add_argument("-o", "--output", required=True, help="model file to write (JSON; its folder must exist)")
     p.add_argument("--format", default="auto", choices=["auto", "csv", "ue-adl", "ui-prmd"],
                    help="recording format (default: by file name)")
     p.add_argument("--joints", default=None, help="comma-separated joint names to keep (default: all)")
     p.add_argument("--unit", default=None, choices=["rad", "deg"], help="angle unit of a CSV file (default rad)")
-    p.add_argument("--rate", type=float, default=None, help="sampling rate [Hz] of a CSV without a time column")
+    p.add_argument("--rate", type=positive_hz, default=None, help="sampling rate [Hz] of a CSV without a time column")
     p.add_argument("--force", action="store_true",
                    help="write the model even if it misses its recording by more than the fit check allows")
     p.set_defaults(func=run)
@@ -28,6 +30,7 @@ def run(args) -> int:
     from tfs.model import fit_model, parameter_count, save_model
     from tfs.replay import relative_rmse, replay
 
+    check_outputs([("-o", args.output)], [("RECORDING", args.recording)])
     joints = None if args.joints is None else [j.strip() for j in args.joints.split(",") if j.strip()]
     rec = load_recording(args.recording, format=args.format, rate_hz=args.rate, unit=args.unit, joints=joints)
     model = fit_model(rec, source=str(args.recording), force=args.force)

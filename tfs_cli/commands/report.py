@@ -5,6 +5,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..checks import check_outputs
+from .demo import OUTPUT_FILES
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("report", help="verification report (HTML + Markdown) for a model or the paper",
@@ -22,6 +25,8 @@ def run(args) -> int:
     from robots.experiment import parse_push
     from tfs.demo import DemoSettings, run_report
 
+    check_outputs([("-o", args.output / name) for name in OUTPUT_FILES],
+                  [("MODEL", args.model), ("--robot", Path(args.robot))])
     pushes = None if args.push is None else tuple(parse_push(p) for p in args.push)
     _, failures = run_report(args.model, args.output, settings=DemoSettings(robot=args.robot, pushes=pushes),
                              force=args.force)

@@ -4,21 +4,34 @@ from __future__ import annotations
 
 import argparse
 
+from ..checks import UsageError, check_samples, check_outputs, positive, positive_hz
 
-def _goals(text: str | None) -> dict:
+
+def parse_goals(text: str | None) -> dict[str, float]:
+    """``NAME=RAD[,NAME=RAD...]`` as ``{name: goal [rad]}``; each goal follows the plausible-angle rule
+    (:func:`tfs.recording.implausible_angle`), a DOF named twice is refused."""
+    from tfs.recording import implausible_angle
+
     if not text:
         return {}
-    out = {}
+    out: dict[str, float] = {}
     for item in text.split(","):
         if not item.strip():
             continue
         name, sep, value = item.partition("=")
-        if not sep:
-            raise ValueError(f"--goal expects NAME=RAD[,NAME=RAD...], got {item!r}")
+        name = name.strip()
+        if not sep or not name:
+            raise UsageError(f"--goal expects NAME=RAD[,NAME=RAD...], got {item!r}")
         try:
-            out[name.strip()] = float(value)
+            goal = float(value)
         except ValueError:
-            raise ValueError(f"--goal {name.strip()}: {value!r} is not a number (radians)") from None
+            raise UsageError(f"--goal {name}: {value.strip()!r} is not a number (radians)") from None
+        problem = implausible_angle(goal)
+        if problem:
+            raise UsageError(f"--goal {name}={value.strip()}: the goal {problem}; --goal takes radians")
+        if name in out:
+            raise UsageError(f"--goal names {name} twice ({out[name]:g} and {goal:g}); give each DOF once")
+        out[name] = goal
     return out
 
 
@@ -27,10 +40,10 @@ def register(subparsers) -> argparse.ArgumentParser:
                               description="Replay a model as a sequence of subgoals (paper §4) and write the plan "
                                           "(time + one column per joint, radians) in our CSV format.")
     p.add_argument("model", help="model file (JSON, from 'tfs fit')")
-    p.add_argument("-o", "--output", required=True, help="CSV file to write")
-    p.add_argument("--rate", type=float, default=None, help="output rate [Hz] (default: the model's)")
+    p.add_argument("-o", "--output", required=True, help="CSV file to write (its folder must exist)")
+    p.add_argument("--rate", type=positive_hz, default=None, help="output rate [Hz] (default: the model's)")
     p.add_argument("--goal", default=None, help="new final goals NAME=RAD,... (absolute radians)")
-    p.add_argument("--time-scale", type=float, default=1.0, help="duration factor (2: twice as slow)")
+    p.add_argument("--time-scale", type=positive, default=1.0, help="duration factor (2: twice as slow)")
     p.add_argument("--policy", default="timed", choices=["timed", "triggered"],
                    help="switch subgoals at the recorded times or when reached")
     p.set_defaults(func=run)
@@ -42,8 +55,17 @@ def run(args) -> int:
     from tfs.model import load_model
     from tfs.replay import replay
 
+    check_outputs([("-o", args.output)], [("MODEL", args.model)])
+    goals = parse_goals(args.goal)
     model = load_model(args.model)
-    goals = _goals(args.goal)
+    rate = model.rate_hz if args.rate is None else args.rate
+    duration = args.time_scale * model.duration_s
+    longest = 3.0 * duration + 1.0 if args.policy == "triggered" else duration  # as tfs.replay.replay runs it
+    check_samples(duration, rate, longest_s=longest, what=f"MODEL {args.model} with --time-scale {args.time_scale:g}",
+                  options="--rate or --time-scale")
+    unknown = [name for name in goals if name not in model.joint_names]
+    if unknown:
+        raise UsageError(f"--goal {unknown[0]}: MODEL {args.model} has no such DOF; it has {', '.join(model.joint_names)}")
     if goals:
         model = model.with_goals(goals)
     if args.time_scale != 1.0:
@@ -51,6 +73,5 @@ def run(args) -> int:
     plan = replay(model, rate_hz=args.rate, policy=args.policy)
     cols = {name: plan.theta[:, d] for d, name in enumerate(model.joint_names)}
     write_csv(args.output, cols, time_s=plan.time_s)
-    print(f"{args.output}: {plan.time_s.size} samples at {1.0 / (plan.time_s[1] - plan.time_s[0]):.6g} Hz, "
-          f"{plan.time_s[-1]:.3f} s, policy {args.policy}")
+    print(f"{args.output}: {plan.time_s.size} samples at {rate:.6g} Hz, {plan.time_s[-1]:.3f} s, policy {args.policy}")
     return 0

@@ -10,6 +10,14 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..checks import UsageError, check_outputs, check_samples, count, nonnegative_s, positive, positive_hz
+
+MAX_CONTROL_TICKS = 1_000_000
+"""Most control periods one simulation runs (40 min at 420 Hz; the state history alone is ~0.6 GB)."""
+
+MAX_PLANT_STEPS = 8 * MAX_CONTROL_TICKS
+"""Most plant (ABA) steps one simulation runs: control periods x --substeps."""
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("simulate", help="perform a model on a humanoid, optionally pushed",
@@ -21,12 +29,13 @@ def register(subparsers) -> None:
     p.add_argument("--push", action="append", default=[], metavar="FRAME:NEWTONS:DIRECTION:T0-T1",
                    help="external force, e.g. right_hand:80:-y:5.0-7.5 (repeatable)")
     p.add_argument("--policy", choices=("timed", "triggered"), default="timed", help="subgoal policy (default timed)")
-    p.add_argument("--rate", type=float, default=420.0, help="control rate [Hz] (default 420)")
-    p.add_argument("--kp", type=float, default=None, help="PD gain [1/s^2] (default: the demo's)")
-    p.add_argument("--kd", type=float, default=None, help="PD gain [1/s] (default: the demo's)")
-    p.add_argument("--substeps", type=int, default=8, help="plant (ABA) integration steps per control period")
-    p.add_argument("--time-scale", type=float, default=1.0, help="execution slower (>1) or faster (<1)")
-    p.add_argument("--settle", type=float, default=1.5, help="seconds simulated after the movement/last push")
+    p.add_argument("--rate", type=positive_hz, default=420.0, help="control rate [Hz] (default 420)")
+    p.add_argument("--kp", type=positive, default=None, help="PD gain [1/s^2] (default: the demo's)")
+    p.add_argument("--kd", type=positive, default=None, help="PD gain [1/s] (default: the demo's)")
+    p.add_argument("--substeps", type=count, default=8, help="plant (ABA) integration steps per control period")
+    p.add_argument("--time-scale", type=positive, default=1.0, help="execution slower (>1) or faster (<1)")
+    p.add_argument("--settle", type=nonnegative_s, default=1.5,
+                   help="seconds simulated after the movement/last push (>= 0)")
     p.set_defaults(func=run)
 
 
@@ -51,6 +60,7 @@ def run(args) -> int:
     from tfs.model import load_model
 
     # everything is validated before the simulation starts
+    check_outputs([("-o", args.output)], [("MODEL", args.model), ("--robot", Path(args.robot))])
     model = load_model(args.model)
     if args.time_scale != 1.0:
         model = model.with_time_scale(args.time_scale)
@@ -61,10 +71,19 @@ def run(args) -> int:
     jm = load_joint_map(robot).select(model.joint_names)
     planner = TFSPlanner(model, rate_hz=args.rate, policy=args.policy)
     duration = max([model.duration_s] + [p.t_end_s for p in pushes]) + args.settle
+    n_ticks = check_samples(duration, args.rate, what=f"the simulation of MODEL {args.model} (with pushes and --settle)",
+                            options="--rate, --time-scale, --settle or the push times", limit=MAX_CONTROL_TICKS)
+    if n_ticks * args.substeps > MAX_PLANT_STEPS:
+        raise UsageError(f"--substeps {args.substeps} x {n_ticks} control periods is more plant steps than the limit "
+                         f"of {MAX_PLANT_STEPS:,}; lower --substeps or --rate")
     q0 = jm.to_q(np.asarray(model.start, dtype=float), robot.neutral())
-    res = simulate(robot, jm, planner, duration_s=duration, rate_hz=args.rate, q0=q0, pushes=pushes,
-                   kp=DEMO_KP if args.kp is None else args.kp, kd=DEMO_KD if args.kd is None else args.kd,
-                   substeps=args.substeps, progress=_progress)
+    try:
+        res = simulate(robot, jm, planner, duration_s=duration, rate_hz=args.rate, q0=q0, pushes=pushes,
+                       kp=DEMO_KP if args.kp is None else args.kp, kd=DEMO_KD if args.kd is None else args.kd,
+                       substeps=args.substeps, progress=_progress)
+    except BaseException:
+        sys.stderr.write("\n")  # ends the progress line: the message that follows has its own
+        raise
     cols = {}
     for k, name in enumerate(res.dofs):
         cols[f"{name}.desired"] = res.q_desired[:, k]

@@ -22,22 +22,26 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    import proofs
+    from tfs.files import load_json
+    from tfs.model import load_model
     from tfs.params import PAPER, TFSParams
 
+    # the inputs are read and checked before the proofs run
+    model = None if args.model is None else load_model(args.model)
     params = PAPER
     if args.params is not None:
-        params = TFSParams.from_dict(json.loads(Path(args.params).read_text()))
-    certs = proofs.verify(params, include_tier1=not args.no_tier1)
-    if args.model is not None:
         try:
-            from tfs.model import load_model
-        except ImportError as exc:
-            raise ValueError(f"verifying a model needs tfs.model.load_model, which is not available in this build "
-                             f"({exc}); run `tfs verify` without MODEL.json for the parameter-level checks") from exc
+            params = TFSParams.from_dict(load_json(args.params, what="parameter file"))
+        except FileNotFoundError:
+            raise ValueError(f"--params {args.params}: file not found") from None
+        except (ValueError, TypeError) as exc:
+            raise ValueError(f"--params {args.params}: {exc}") from None
+    import proofs
+
+    certs = proofs.verify(params, include_tier1=not args.no_tier1)
+    if model is not None:
         from proofs.tier2 import verify_model
 
-        model = load_model(args.model)
         certs += verify_model(model)
     if args.json:
         print(json.dumps([c.to_dict() for c in certs], indent=1))
