@@ -80,9 +80,9 @@ def test_errors_are_reported_not_raised(tmp_path, capsys):
 
 
 def test_rollout_refuses_bad_goal_syntax(fitted, tmp_path, capsys):
-    assert main(["rollout", str(fitted), "-o", str(tmp_path / "x.csv"), "--goal", "right_elbow_flexion"]) == 1
+    assert main(["rollout", str(fitted), "-o", str(tmp_path / "x.csv"), "--goal", "right_elbow_flexion"]) == 2
     assert "NAME=RAD" in capsys.readouterr().err
-    assert main(["rollout", str(fitted), "-o", str(tmp_path / "x.csv"), "--goal", "nose=1"]) == 1
+    assert main(["rollout", str(fitted), "-o", str(tmp_path / "x.csv"), "--goal", "nose=1"]) == 2
 
 
 def test_figure5_from_a_real_drinking_trial(tmp_path):

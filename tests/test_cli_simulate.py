@@ -34,14 +34,19 @@ def test_simulate_writes_desired_real_and_torque_columns(model_path, tmp_path):
     assert np.max(np.abs(real[during] - desired[during])) > np.deg2rad(1.0)  # the push is felt
 
 
-@pytest.mark.parametrize("extra, message", [
-    (["--push", "right_hnd:80:-y:5.0-7.5"], "right_hand"),
-    (["--push", "right_hand:80:-y:7-5"], "T0-T1"),
-    (["--robot", "nao"], "unknown robot"),
-    (["--rate", "0"], "rate"),
+@pytest.mark.parametrize("extra, message, code", [
+    (["--push", "right_hnd:80:-y:5.0-7.5"], "right_hand", 1),
+    (["--push", "right_hand:80:-y:7-5"], "T0-T1", 1),
+    (["--robot", "nao"], "unknown robot", 1),
+    (["--rate", "0"], "--rate", 2),
+    (["--settle", "-5"], "--settle", 2),
+    (["--time-scale", "0"], "--time-scale", 2),
+    (["--substeps", "0"], "--substeps", 2),
+    (["--settle", "1e7"], "limit of 1,000,000", 2),
+    (["--push", "right_hand:80:-y:5-1e9"], "push times", 2),
 ])
-def test_bad_input_is_refused_before_simulating(model_path, tmp_path, capsys, extra, message):
+def test_bad_input_is_refused_before_simulating(model_path, tmp_path, capsys, extra, message, code):
     out = tmp_path / "run.csv"
-    assert main(["simulate", str(model_path), "-o", str(out), *extra]) == 1
+    assert main(["simulate", str(model_path), "-o", str(out), *extra]) == code
     assert message in capsys.readouterr().err
     assert not out.exists()

@@ -129,7 +129,7 @@ def format_ranges(indices: Iterable[int], *, offset: int = 0, limit: int = 6) ->
 def implausible_angle(value_rad: float, *, span: bool = False) -> str | None:
     """Why ``value_rad`` cannot be a joint angle (or, with ``span``, a range of motion) in radians, or None.
 
-    The rule every input declared in radians follows (recordings, goals, starts): finite, and \|value\| at most
+    The rule every input declared in radians follows (recordings, goals, starts): finite, and abs(value) at most
     :data:`MAX_PLAUSIBLE_RAD`; the message gives the limit and the value read as degrees, for the unit hint.
     """
     v = float(value_rad)

@@ -51,10 +51,10 @@ def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
 
-def _show_warning(prog: str):
-    def show(message, category, filename, lineno, file=None, line=None):
-        print(f"{prog}: warning: {_one_line(message)}", file=sys.stderr)
-    return show
+def _format_warning(prog: str):
+    def format(message, category, filename, lineno, line=None):
+        return f"{prog}: warning: {_one_line(message)}\n"
+    return format
 
 
 def _failure(exc: BaseException) -> tuple[int, str]:
@@ -81,22 +81,26 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str] | None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, or a usage error already printed
+        return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_USAGE
     prog = f"tfs {args.command}"
-    with warnings.catch_warnings():
-        warnings.showwarning = _show_warning(prog)
-        try:
-            return int(args.func(args) or 0)
-        except KeyboardInterrupt:
-            print(f"\n{prog}: interrupted", file=sys.stderr)
-            return EXIT_INTERRUPTED
-        except Exception as exc:  # every failure is one line; a bug says so
-            code, message = _failure(exc)
-            print(f"{prog}: error: {_one_line(message)}", file=sys.stderr)
-            return code
+    formatwarning, warnings.formatwarning = warnings.formatwarning, _format_warning(prog)
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        print(f"\n{prog}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as exc:  # every failure is one line; a bug says so
+        code, message = _failure(exc)
+        print(f"{prog}: error: {_one_line(message)}", file=sys.stderr)
+        return code
+    finally:
+        warnings.formatwarning = formatwarning
 
 
 if __name__ == "__main__":
