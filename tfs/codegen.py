@@ -82,10 +82,12 @@ def _temporary_cache() -> Path:
 
 def _writable(folder: Path) -> str | None:
     """None if ``folder`` is (or could be made) a writable folder, else the reason."""
+    if folder.exists() and not folder.is_dir():
+        return "is a file, not a folder"
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        return exc.strerror or str(exc)
+        return f"cannot be created ({exc.strerror or exc})"
     if not os.access(folder, os.W_OK | os.X_OK):
         return "not writable"
     return None
@@ -113,6 +115,21 @@ def _store(built: Path, lib_path: Path) -> None:
         shutil.copyfile(built, tmp)
     atomic_write(lib_path.with_name(lib_path.name + MARKER_SUFFIX),
                  hashlib.sha256(built.read_bytes()).hexdigest() + "\n")
+
+
+def _install(built: Path, folder: Path | None, name: str) -> tuple[ctypes.CDLL | None, str]:
+    """Store ``built`` as ``folder/name`` (None: this process's temporary folder) and load it; (library, "") or
+    (None, why not)."""
+    try:
+        folder = _temporary_cache() if folder is None else folder
+        reason = _writable(folder)
+        if reason is None:
+            _store(built, folder / name)
+            lib = _load_verified(folder / name)
+            return (lib, "") if lib is not None else (None, f"{folder}: the stored library does not load")
+    except OSError as exc:
+        reason = f"cannot be written ({exc.strerror or exc})"
+    return None, f"{folder or 'a temporary folder'} {reason}"
 
 
 def compile_library(stem: str, functions: Sequence[ca.Function], extra_c: str = "", *,
@@ -148,27 +165,15 @@ def compile_library(stem: str, functions: Sequence[ca.Function], extra_c: str = 
             warnings.warn(f"compiling {what} failed ({cc}): {proc.stderr.strip()[:500]}; falling back to "
                           "CasADi evaluation (slower)", CodegenWarning, stacklevel=3)
             return None
-        reasons = []
-        for folder in (cache_dir(), None):
-            try:
-                folder = _temporary_cache() if folder is None else folder
-                reason = _writable(folder)
-                if reason is None:
-                    _store(out, folder / name)
-                    lib = _load_verified(folder / name)
-                    if lib is not None:
-                        break
-                    reason = "the stored library does not load"
-            except OSError as exc:
-                reason = exc.strerror or str(exc)
-            reasons.append(f"{folder}: {reason}")
-        else:
-            _warn_once(f"the compile cache cannot be written ({'; '.join(reasons)}); {what} falls back to CasADi "
-                       "evaluation (slower)")
-            return None
-    if reasons:
-        _warn_once(f"the compile cache {reasons[0]}; compiled code goes to a temporary folder for this run "
-                   "(set TFS_CACHE_DIR to a writable folder to keep it)")
+        lib, reason = _install(out, cache_dir(), name)
+        if lib is None:
+            lib, reason_tmp = _install(out, None, name)
+            if lib is None:
+                _warn_once(f"the compile cache {reason}, and {reason_tmp}: {what} falls back to CasADi evaluation "
+                           "(slower)")
+                return None
+            _warn_once(f"the compile cache {reason}; compiled code goes to a temporary folder for this run (set "
+                       "TFS_CACHE_DIR to a writable folder to keep it)")
     return lib
 
 
