@@ -414,6 +414,10 @@ def integrate_held_torque(robot: Robot, q, qd, tau, *, duration_s: float, steps:
     return q, v
 
 
+class PlantDivergedError(RobotError):
+    """The simulated robot left any usable state (pushed too hard, or controlled too coarsely)."""
+
+
 _OFF_PLAN_RAD = 0.5
 """A planner that fails while a driven joint is this far (29 deg) or further from the plan fails because of the
 robot: the plant was driven off course (a push too strong, control too coarse), not because of the model."""
@@ -547,7 +551,7 @@ def simulate(robot: Robot, joint_map: JointMap, planner: Planner, *, duration_s:
         except (ValueError, RuntimeError) as exc:
             off_plan = np.abs(theta_R - TH[k - 1]) if k else np.zeros(n)
             if not (np.all(np.isfinite(off_plan)) and np.all(off_plan < _OFF_PLAN_RAD)):
-                raise RobotError(_diverged(k * dt, float(np.max(np.nan_to_num(off_plan, nan=np.inf))))) from exc
+                raise PlantDivergedError(_diverged(k * dt, float(np.max(np.nan_to_num(off_plan, nan=np.inf))))) from exc
             raise
         if k == 0:
             for name, arr in (("theta", th), ("theta_d", thd), ("theta_dd", thdd)):
@@ -607,7 +611,7 @@ def simulate(robot: Robot, joint_map: JointMap, planner: Planner, *, duration_s:
         progress(K * dt, K * dt)
 
     if not np.all(np.isfinite(X)):
-        raise RobotError(_diverged(float(np.argmax(~np.all(np.isfinite(X), axis=1))) * dt, math.inf))
+        raise PlantDivergedError(_diverged(float(np.argmax(~np.all(np.isfinite(X), axis=1))) * dt, math.inf))
     Q, V = X[:, :nq], X[:, nq:]
     bad = ~(np.all(np.isfinite(X), axis=1) & np.all(np.isfinite(TAU), axis=1) & np.all(np.isfinite(TH), axis=1))
     if bad.any() or not np.all(np.isfinite(q)):

@@ -12,6 +12,7 @@ settings.register_profile("dev", max_examples=20, deadline=None)
 settings.register_profile(
     "ci", max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
 )
+settings.register_profile("long", max_examples=500, deadline=None)  # on demand, e.g. to hunt with tests/test_fuzz.py
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "dev"))
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]

@@ -111,14 +111,15 @@ def test_a_model_lasting_1e9_s_is_refused_with_the_limit(work, capsys):
     import json
 
     data = json.loads((work / "m.json").read_text())
-    data["segments"][-1]["pieces"][0][-1]["duration_s"] = 1e9
-    data["segments"][-1]["duration_s"] = 1e9
-    for dof in data["segments"][-1]["pieces"][1:]:
-        dof[-1]["duration_s"] = 1e9 - (dof[-1]["t_start_s"] - data["segments"][-1]["pieces"][0][-1]["t_start_s"])
+    seg = data["segments"][-1]
+    seg["duration_s"] = 1e9
+    for dof in seg["pieces"]:
+        dof[-1]["duration_s"] = seg["t_start_s"] + 1e9 - dof[-1]["t_start_s"]
     (work / "long.json").write_text(json.dumps(data))
     code, err = run_cli(["rollout", work / "long.json", "-o", work / "o.csv"], capsys)
+    assert code == 2
     line = one_line_error(err)
-    assert code in (1, 2) and ("limit" in line or "long.json" in line)
+    assert f"MODEL {work / 'long.json'} lasts up to 1e+09 s" in line and "limit of 10,000,000" in line
     assert not (work / "o.csv").exists()
 
 

@@ -35,8 +35,8 @@ def test_simulate_writes_desired_real_and_torque_columns(model_path, tmp_path):
 
 
 @pytest.mark.parametrize("extra, message, code", [
-    (["--push", "right_hnd:80:-y:5.0-7.5"], "right_hand", 1),
-    (["--push", "right_hand:80:-y:7-5"], "T0-T1", 1),
+    (["--push", "right_hnd:80:-y:5.0-7.5"], "right_hand", 2),
+    (["--push", "right_hand:80:-y:7-5"], "T0-T1", 2),
     (["--robot", "nao"], "unknown robot", 1),
     (["--rate", "0"], "--rate", 2),
     (["--settle", "-5"], "--settle", 2),

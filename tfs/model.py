@@ -452,6 +452,10 @@ class MovementModel:
         object.__setattr__(self, "rate_hz", _real("MovementModel.rate_hz", self.rate_hz, positive=True))
         object.__setattr__(self, "start", _array("MovementModel.start", self.start, (D,)))
         object.__setattr__(self, "start_velocity", _array("MovementModel.start_velocity", self.start_velocity, (D,)))
+        for d, name in enumerate(names):  # the recordings' rule: a plausible start and range of motion
+            problem = implausible_angle(self.start[d])
+            if problem:
+                raise ModelError(f"the start of DOF {name} {problem}")
         segs = tuple(self.segments)
         if not segs:
             raise ModelError("a movement model needs at least one segment")
@@ -463,6 +467,10 @@ class MovementModel:
                 raise ModelError(f"segment {k} has {s.n_dofs} DOFs, the model {D} ({names})")
             if abs(s.t_start_s - t) > TIME_TOL_S:
                 raise ModelError(f"segment {k} starts at {s.t_start_s:.9g} s but the previous one ends at {t:.9g} s")
+            for d, name in enumerate(names):
+                problem = implausible_angle(s.goal[d] - self.start[d], span=True)
+                if problem:
+                    raise ModelError(f"segment {k}, DOF {name}: the goal {problem} from the start")
             for dof in s.pieces:
                 for p in dof:
                     if p.params.n_primitives != self.params.n_primitives:
@@ -1049,14 +1057,14 @@ def model_from_dict(data: dict, *, where: str = "model") -> MovementModel:
                 segs.append(Segment(t_start_s=_get(s, "t_start_s", sw), duration_s=_get(s, "duration_s", sw),
                                     start=_get(s, "start", sw, list), goal=_get(s, "goal", sw, list),
                                     pieces=tuple(dofs)))
-            except ModelError as exc:
+            except (ModelError, TypeError, ValueError) as exc:
                 raise ModelError(f"{sw}: {exc}") from None
         return MovementModel(joint_names=tuple(_get(data, "joint_names", where, list)),
                              rate_hz=_get(data, "rate_hz", where), start=_get(data, "start", where, list),
                              start_velocity=_get(data, "start_velocity", where, list), segments=tuple(segs),
                              params=params, fit=fit, provenance=_get(data, "provenance", where, dict))
-    except ParameterError as exc:
-        raise ModelError(f"{where}: {exc}") from None
+    except (ParameterError, ModelError, TypeError, ValueError) as exc:  # every message names the file
+        raise (exc if str(exc).startswith(where) else ModelError(f"{where}: {exc}")) from None
 
 
 def save_model(model: MovementModel, path: str | os.PathLike) -> Path:

@@ -4,11 +4,12 @@ output sizes bounded. A failed check is a usage error (exit status 2) naming the
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 
 from tfs.files import OutputPathError, output_folder, refuse_overwriting
 
-__all__ = ["MAX_OUTPUT_SAMPLES", "UsageError", "check_outputs", "check_samples", "count", "nonnegative_s",
+__all__ = ["MAX_OUTPUT_SAMPLES", "CommandError", "UsageError", "blame", "check_outputs", "check_samples", "count", "nonnegative_s", "parse_pushes",
            "positive", "positive_hz", "positive_s"]
 
 MAX_OUTPUT_SAMPLES = 10_000_000
@@ -18,6 +19,24 @@ a 4-DOF CSV are ~0.8 GB)."""
 
 class UsageError(ValueError):
     """An option or argument that cannot be right; the command exits with status 2 before any work."""
+
+
+class CommandError(ValueError):
+    """The work on a named input failed (exit status 1); the message names the input."""
+
+
+@contextlib.contextmanager
+def blame(what: str, path):
+    """Errors of the work inside the block name the input (``what`` and ``path``, e.g. ``MODEL m.json``) unless
+    their message already does: a failure deep in a replay still says which file it came from."""
+    try:
+        yield
+    except (UsageError, CommandError):  # named already
+        raise
+    except (ValueError, RuntimeError, ArithmeticError) as exc:  # StepperError is a RuntimeError
+        if str(path) in str(exc):
+            raise
+        raise CommandError(f"{what} {path}: {exc}") from exc
 
 
 def _number(text: str, what: str) -> float:
@@ -95,3 +114,20 @@ def check_samples(duration_s: float, rate_hz: float, *, what: str, options: str,
         raise UsageError(f"{what} lasts {duration_s:.3g} s: at {rate_hz:g} Hz that is fewer than {minimum} samples; "
                          f"raise {options}")
     return n
+
+
+def parse_pushes(texts, robot=None) -> tuple:
+    """The ``--push`` values as :class:`robots.experiment.Push` values, each frame checked on ``robot`` when given;
+    a bad one is a :class:`UsageError` naming it."""
+    from robots.experiment import parse_push
+
+    pushes = []
+    for text in texts:
+        try:
+            push = parse_push(text)
+            if robot is not None:
+                robot.frame_id(push.frame)  # an unknown frame: the message lists similar names
+        except ValueError as exc:
+            raise UsageError(f"--push {text!r}: {str(exc).removeprefix(f'push {text!r}: ')}") from None
+        pushes.append(push)
+    return tuple(pushes)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ..checks import UsageError, check_outputs
+from ..checks import UsageError, blame, check_outputs
 
 
 def register(subparsers) -> None:
@@ -46,8 +46,10 @@ def run(args) -> int:
         if args.joints is not None:
             joints = (UI_PRMD_TRAINER_JOINTS["R"] if args.joints.strip() == "ui-prmd"
                       else [j.strip() for j in args.joints.split(",") if j.strip()])
-        ref = T.make_reference([load_recording(p, joints=joints) for p in args.paths],
-                               incorrect=[load_recording(p, joints=joints) for p in args.incorrect], name=args.name)
+        recs = [load_recording(p, joints=joints) for p in args.paths]
+        incorrect = [load_recording(p, joints=joints) for p in args.incorrect]
+        with blame("REC", " ".join(map(str, args.paths))):
+            ref = T.make_reference(recs, incorrect=incorrect, name=args.name)
         T.save_reference(ref, args.make_reference)
         print(f"wrote {args.make_reference}: reference {ref.name!r} from {ref.n_demos} demonstration(s), "
               f"{ref.n_segments} segment(s), joints {', '.join(ref.joint_names)}")
@@ -59,7 +61,8 @@ def run(args) -> int:
     ref = T.load_reference(args.paths[0])
     rec = load_recording_for(args.paths[1], ref.joint_names)
     refs = T.load_references(args.references) if args.references is not None else ()
-    result = T.compare(ref, rec, references=refs)
+    with blame("RECORDING", args.paths[1]):
+        result = T.compare(ref, rec, references=refs)
     if args.plot is not None:
         T.plot_comparison(ref, result, args.plot)
     if args.json:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..checks import check_outputs, positive_hz
+from ..checks import blame, check_outputs, positive_hz
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -33,9 +33,10 @@ def run(args) -> int:
     check_outputs([("-o", args.output)], [("RECORDING", args.recording)])
     joints = None if args.joints is None else [j.strip() for j in args.joints.split(",") if j.strip()]
     rec = load_recording(args.recording, format=args.format, rate_hz=args.rate, unit=args.unit, joints=joints)
-    model = fit_model(rec, source=str(args.recording), force=args.force)
+    with blame("RECORDING", args.recording):
+        model = fit_model(rec, source=str(args.recording), force=args.force)
+        err = relative_rmse(rec.angles_rad, replay(model).theta)
     save_model(model, args.output)
-    err = relative_rmse(rec.angles_rad, replay(model).theta)
     pieces = sum(len(dof) for s in model.segments for dof in s.pieces)
     print(f"{args.output}: {len(model.segments)} segments, {pieces} pieces, {model.n_dofs} DOFs, "
           f"{model.duration_s:.2f} s", file=sys.stdout)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..checks import check_outputs
+from ..checks import check_outputs, parse_pushes
 from .demo import OUTPUT_FILES
 
 
@@ -22,12 +22,11 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from robots.experiment import parse_push
     from tfs.demo import DemoSettings, run_report
 
     check_outputs([("-o", args.output / name) for name in OUTPUT_FILES],
                   [("MODEL", args.model), ("--robot", Path(args.robot))])
-    pushes = None if args.push is None else tuple(parse_push(p) for p in args.push)
+    pushes = None if args.push is None else parse_pushes(args.push)
     _, failures = run_report(args.model, args.output, settings=DemoSettings(robot=args.robot, pushes=pushes),
                              force=args.force)
     for f in failures:

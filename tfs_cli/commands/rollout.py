@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..checks import UsageError, check_samples, check_outputs, positive, positive_hz
+from ..checks import UsageError, blame, check_outputs, check_samples, positive, positive_hz
 
 
 def parse_goals(text: str | None) -> dict[str, float]:
@@ -61,16 +61,17 @@ def run(args) -> int:
     rate = model.rate_hz if args.rate is None else args.rate
     duration = args.time_scale * model.duration_s
     longest = 3.0 * duration + 1.0 if args.policy == "triggered" else duration  # as tfs.replay.replay runs it
-    check_samples(duration, rate, longest_s=longest, what=f"MODEL {args.model} with --time-scale {args.time_scale:g}",
-                  options="--rate or --time-scale")
+    scaled = f" with --time-scale {args.time_scale:g}" if args.time_scale != 1.0 else ""
+    check_samples(duration, rate, longest_s=longest, what=f"MODEL {args.model}{scaled}", options="--rate or --time-scale")
     unknown = [name for name in goals if name not in model.joint_names]
     if unknown:
         raise UsageError(f"--goal {unknown[0]}: MODEL {args.model} has no such DOF; it has {', '.join(model.joint_names)}")
-    if goals:
-        model = model.with_goals(goals)
-    if args.time_scale != 1.0:
-        model = model.with_time_scale(args.time_scale)
-    plan = replay(model, rate_hz=args.rate, policy=args.policy)
+    with blame("MODEL", args.model):
+        if goals:
+            model = model.with_goals(goals)
+        if args.time_scale != 1.0:
+            model = model.with_time_scale(args.time_scale)
+        plan = replay(model, rate_hz=args.rate, policy=args.policy)
     cols = {name: plan.theta[:, d] for d, name in enumerate(model.joint_names)}
     write_csv(args.output, cols, time_s=plan.time_s)
     print(f"{args.output}: {plan.time_s.size} samples at {rate:.6g} Hz, {plan.time_s[-1]:.3f} s, policy {args.policy}")

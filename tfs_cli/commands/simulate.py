@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..checks import UsageError, check_outputs, check_samples, count, nonnegative_s, positive, positive_hz
+from ..checks import CommandError, UsageError, blame, check_outputs, check_samples, count, nonnegative_s, parse_pushes, positive, positive_hz
 
 MAX_CONTROL_TICKS = 1_000_000
 """Most control periods one simulation runs (40 min at 420 Hz; the state history alone is ~0.6 GB)."""
@@ -51,8 +51,8 @@ def _progress(t_s: float, total_s: float) -> None:
 def run(args) -> int:
     import numpy as np
 
-    from robots.control import simulate
-    from robots.experiment import TFSPlanner, parse_push
+    from robots.control import PlantDivergedError, simulate
+    from robots.experiment import TFSPlanner
     from robots.joint_map import load_joint_map
     from robots.models import load_robot
     from tfs.demo import DEMO_KD, DEMO_KP
@@ -63,13 +63,13 @@ def run(args) -> int:
     check_outputs([("-o", args.output)], [("MODEL", args.model), ("--robot", Path(args.robot))])
     model = load_model(args.model)
     if args.time_scale != 1.0:
-        model = model.with_time_scale(args.time_scale)
+        with blame("MODEL", args.model):
+            model = model.with_time_scale(args.time_scale)
     robot = load_robot(args.robot, root_link=args.root_link)
-    pushes = tuple(parse_push(p) for p in args.push)
-    for p in pushes:
-        robot.frame_id(p.frame)  # unknown frame: a clear error listing similar names
+    pushes = parse_pushes(args.push, robot)
     jm = load_joint_map(robot).select(model.joint_names)
-    planner = TFSPlanner(model, rate_hz=args.rate, policy=args.policy)
+    with blame("MODEL", args.model):
+        planner = TFSPlanner(model, rate_hz=args.rate, policy=args.policy)
     duration = max([model.duration_s] + [p.t_end_s for p in pushes]) + args.settle
     n_ticks = check_samples(duration, args.rate, what=f"the simulation of MODEL {args.model} (with pushes and --settle)",
                             options="--rate, --time-scale, --settle or the push times", limit=MAX_CONTROL_TICKS)
@@ -78,9 +78,13 @@ def run(args) -> int:
                          f"of {MAX_PLANT_STEPS:,}; lower --substeps or --rate")
     q0 = jm.to_q(np.asarray(model.start, dtype=float), robot.neutral())
     try:
-        res = simulate(robot, jm, planner, duration_s=duration, rate_hz=args.rate, q0=q0, pushes=pushes,
-                       kp=DEMO_KP if args.kp is None else args.kp, kd=DEMO_KD if args.kd is None else args.kd,
-                       substeps=args.substeps, progress=_progress)
+        with blame("MODEL", args.model):
+            try:
+                res = simulate(robot, jm, planner, duration_s=duration, rate_hz=args.rate, q0=q0, pushes=pushes,
+                               kp=DEMO_KP if args.kp is None else args.kp, kd=DEMO_KD if args.kd is None else args.kd,
+                               substeps=args.substeps, progress=_progress)
+            except PlantDivergedError as exc:  # the options' doing, not the model's
+                raise CommandError(f"--push / --rate / --substeps: {exc}") from None
     except BaseException:
         sys.stderr.write("\n")  # ends the progress line: the message that follows has its own
         raise
