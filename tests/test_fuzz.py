@@ -203,7 +203,8 @@ def run_and_check(folder: Path, argv: list, outputs: list[str], *, names: tuple 
     return code
 
 
-FUZZ = settings(suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+FUZZ = settings(max_examples=2 * settings.default.max_examples,  # cheap examples: twice the profile's count
+                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
 @FUZZ

@@ -6,10 +6,11 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+from pathlib import Path
 
 from tfs.files import OutputPathError, output_folder, refuse_overwriting
 
-__all__ = ["MAX_OUTPUT_SAMPLES", "CommandError", "UsageError", "blame", "check_outputs", "check_samples", "count", "nonnegative_s", "parse_pushes",
+__all__ = ["MAX_OUTPUT_SAMPLES", "CommandError", "UsageError", "blame", "check_output_folder", "check_outputs", "check_samples", "count", "nonnegative_s", "parse_pushes",
            "positive", "positive_hz", "positive_s"]
 
 MAX_OUTPUT_SAMPLES = 10_000_000
@@ -82,6 +83,18 @@ def count(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
     return value
+
+
+def check_output_folder(option: str, folder) -> None:
+    """Refuse (:class:`UsageError`) an output folder that is a file or whose parent does not exist (the command
+    creates the folder itself, never its parents)."""
+    folder = Path(folder)
+    if folder.is_dir():
+        return
+    parent = folder.parent if str(folder.parent) else Path(".")
+    if folder.exists() or not parent.is_dir():
+        what = "is a file, not a folder" if folder.exists() else f"its parent folder {parent} does not exist"
+        raise UsageError(f"{option} {folder}: {what}; name a folder to write into (its parent must exist)")
 
 
 def check_outputs(outputs, inputs) -> None:

@@ -4,18 +4,28 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..checks import check_outputs
+from ..checks import check_output_folder, check_outputs
 
 
 OUTPUT_FILES = ("report.html", "report.md", "model.json")
 """The files a demo or report writes into its folder (figures go to ``figures/``)."""
 
 
+DEFAULT_OUTPUT = Path("reports/demo")
+
+
+def check_report_outputs(folder: Path, inputs) -> None:
+    """The report folder can be made, and none of the files it gets is an input."""
+    check_output_folder("-o", folder)
+    if folder.is_dir():
+        check_outputs([("-o", folder / name) for name in OUTPUT_FILES], inputs)
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser("demo", help="fit, verify, simulate and report on the bundled recording",
                               description=__doc__)
-    p.add_argument("-o", "--output", type=Path, default=Path("reports/demo"),
-                   help="output folder for the report (default: reports/demo)")
+    p.add_argument("-o", "--output", type=Path, default=None,
+                   help="output folder for the report, created if its parent exists (default: reports/demo)")
     p.add_argument("--quick", action="store_true", help="CI variant: skips the time-indexed comparison run")
     p.add_argument("--force", action="store_true", help="overwrite an existing, non-empty output folder")
     p.add_argument("--recording", type=Path, help="another recording instead of the bundled default")
@@ -25,7 +35,10 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from tfs.demo import DemoSettings, run_demo
 
-    check_outputs([("-o", args.output / name) for name in OUTPUT_FILES], [("--recording", args.recording)])
+    if args.output is None:  # the default folder, with its parent, below the working folder
+        args.output = DEFAULT_OUTPUT
+        DEFAULT_OUTPUT.parent.mkdir(exist_ok=True)
+    check_report_outputs(args.output, [("--recording", args.recording)])
     _, failures = run_demo(args.output, settings=DemoSettings(quick=args.quick), force=args.force,
                            recording_path=args.recording)
     for f in failures:

@@ -5,15 +5,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..checks import check_outputs, parse_pushes
-from .demo import OUTPUT_FILES
+from ..checks import parse_pushes
+from .demo import check_report_outputs
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("report", help="verification report (HTML + Markdown) for a model or the paper",
                               description=__doc__)
     p.add_argument("model", nargs="?", type=Path, help="movement model (JSON); omit for the paper's parameters")
-    p.add_argument("-o", "--output", type=Path, required=True, help="output folder")
+    p.add_argument("-o", "--output", type=Path, required=True, help="output folder (created if its parent exists)")
     p.add_argument("--robot", default="human", help="robot name or URDF path (default human)")
     p.add_argument("--push", action="append", default=None, metavar="FRAME:NEWTONS:DIRECTION:T0-T1",
                    help="external force (repeatable; default the paper's 80 N down on the wrist, 5.0-7.5 s)")
@@ -24,8 +24,7 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from tfs.demo import DemoSettings, run_report
 
-    check_outputs([("-o", args.output / name) for name in OUTPUT_FILES],
-                  [("MODEL", args.model), ("--robot", Path(args.robot))])
+    check_report_outputs(args.output, [("MODEL", args.model), ("--robot", Path(args.robot))])
     pushes = None if args.push is None else parse_pushes(args.push)
     _, failures = run_report(args.model, args.output, settings=DemoSettings(robot=args.robot, pushes=pushes),
                              force=args.force)
