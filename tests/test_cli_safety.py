@@ -219,3 +219,35 @@ def test_verify_reads_the_model_before_the_proofs(work, capsys, monkeypatch):
     monkeypatch.setattr(proofs, "verify", lambda *a, **k: pytest.fail("proofs ran before the model was read"))
     code, err = run_cli(["verify", work / "missing.json"], capsys)
     assert code == 1 and "missing.json: model file not found" in one_line_error(err)
+
+
+def test_a_failure_deep_in_the_replay_names_the_model(work, capsys):
+    import json
+
+    data = json.loads((work / "m.json").read_text())
+    data["start_velocity"][0] = 1e200  # schema-valid; the stepper meets a non-finite state
+    (work / "fast.json").write_text(json.dumps(data))
+    code, err = run_cli(["rollout", work / "fast.json", "-o", work / "o.csv"], capsys)
+    assert code == 1 and one_line_error(err).startswith(f"tfs rollout: error: MODEL {work / 'fast.json'}: ")
+
+
+@pytest.mark.parametrize("command", ["report", "demo"])
+def test_report_folders_are_created_only_where_their_parent_exists(work, capsys, command):
+    code, err = run_cli([command, "-o", work / "no" / "report"], capsys)
+    assert code == 2 and "its parent folder" in one_line_error(err)
+    assert not (work / "no").exists()
+    code, err = run_cli([command, "-o", work / "m.json"], capsys)
+    assert code == 2 and "is a file, not a folder" in one_line_error(err)
+
+
+def test_an_unwritable_cache_costs_one_warning_line_not_the_command(work, tmp_path_factory):
+    blocker = tmp_path_factory.mktemp("cache") / "afile"
+    blocker.write_text("not a folder")
+    env = dict(os.environ, PYTHONPATH=os.getcwd(), TFS_CACHE_DIR=str(blocker))
+    out = subprocess.run([sys.executable, "-m", "tfs_cli.main", "rollout", str(work / "m.json"), "-o",
+                          str(work / "o.csv")], capture_output=True, text=True, env=env, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stderr.splitlines() == [f"tfs rollout: warning: the compile cache {blocker} is a file, not a folder; "
+                                       "compiled code goes to a temporary folder for this run (set TFS_CACHE_DIR "
+                                       "to a writable folder to keep it)"]
+    assert (work / "o.csv").exists()

@@ -25,8 +25,8 @@ from pathlib import Path
 __all__ = ["MAX_INPUT_BYTES", "InputFileError", "OutputPathError", "atomic_path", "atomic_write",
            "ensure_folder", "load_json", "output_folder", "read_bytes", "read_text", "refuse_overwriting", "same_file"]
 
-MAX_INPUT_BYTES = 512 * 1024 * 1024
-"""Largest input file read [bytes] (512 MiB: a 10-minute full-body recording is ~60 MiB of text)."""
+MAX_INPUT_BYTES = 256 * 1024 * 1024
+"""Largest input file read [bytes] (256 MiB: a 10-minute full-body recording at 100 Hz is ~70 MiB of text)."""
 
 TEMP_PREFIX = ".tfs-tmp-"
 """Prefix of the temporary files :func:`atomic_path` creates beside a target (removed on any failure)."""
@@ -77,7 +77,7 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
         with open(tmp, "rb+") as fh:
             fh.flush()
             os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())
+        os.chmod(tmp, target.stat().st_mode & 0o7777 if target.exists() else 0o666 & ~_umask())  # as open() would
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(OSError):
