@@ -10,7 +10,6 @@ import pytest
 from tfs.files import (TEMP_PREFIX, InputFileError, OutputPathError, atomic_path, atomic_write, ensure_folder,
                        load_json, read_text, refuse_overwriting, same_file)
 from tfs.io_csv import write_csv
-from tfs.model import save_model
 
 
 def leftovers(folder):

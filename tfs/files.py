@@ -79,9 +79,12 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
             os.fsync(fh.fileno())
         os.chmod(tmp, target.stat().st_mode & 0o7777 if target.exists() else 0o666 & ~_umask())  # as open() would
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(OSError):
             tmp.unlink()
+        if isinstance(exc, OSError):
+            raise OSError(exc.errno, f"{target}: not written ({exc.strerror or exc}); the file there, if any, is "
+                                     "unchanged") from exc
         raise
 
 

@@ -61,6 +61,8 @@ def _failure(exc: BaseException) -> tuple[int, str]:
     """Exit status and message for an exception that ends a command."""
     if isinstance(exc, (UsageError, OutputPathError)):
         return EXIT_USAGE, str(exc)
+    if isinstance(exc, OSError) and exc.strerror:  # "path: No such file or directory", without "[Errno 2]"
+        return EXIT_FAILED, f"{exc.filename}: {exc.strerror}" if exc.filename else exc.strerror
     if isinstance(exc, (ValueError, TypeError, OSError)):
         return EXIT_FAILED, str(exc) or type(exc).__name__
     if isinstance(exc, MemoryError):
