@@ -138,7 +138,7 @@ def implausible_angle(value_rad: float, *, span: bool = False) -> str | None:
     if abs(v) > MAX_PLAUSIBLE_RAD:
         what = "moves by" if span else "is"
         hint = (f"; if it is in degrees, that is {math.radians(v):.4g} rad"
-                if abs(math.radians(v)) <= MAX_PLAUSIBLE_RAD else "")
+                if not span and abs(math.radians(v)) <= MAX_PLAUSIBLE_RAD else "")
         return f"{what} {v:.4g} rad, which no joint can (limit {MAX_PLAUSIBLE_RAD} rad){hint}"
     return None
 
