@@ -3,8 +3,8 @@
 The equations exist once, as CasADi SX graphs (:mod:`tfs.dynamics`); where a graph is evaluated in a hot loop
 (the stepper's tick, the per-piece stability check of a fit), CasADi's code generator turns it into C, which
 is compiled with the system's C compiler into a shared library under the cache folder (``$TFS_CACHE_DIR``,
-else ``$XDG_CACHE_HOME/tfs`` or ``~/.cache/tfs``), keyed by a hash of the source, the compiler and the flags. An entry is loaded only when its checksum
-marker (written after the library is complete) matches its bytes; a partial or corrupt entry is rebuilt. When the
+else ``$XDG_CACHE_HOME/tfs`` or ``~/.cache/tfs``), keyed by a hash of the source, the compiler and the flags. An entry is loaded only when its
+checksum marker (written after the library is complete) matches its bytes; a partial or corrupt entry is rebuilt. When the
 cache folder cannot be written, a temporary folder of the process serves instead, and when that fails too,
 CasADi evaluation (one warning each).
 Without a compiler :func:`compile_library` returns None (a failed compile also warns) and callers fall back to

@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .files import ensure_folder
 from . import __version__
+from .files import ensure_folder
 from .params import PAPER, TFSParams
 from .report import Report, run_stage
 

@@ -77,8 +77,8 @@ def read_table(path: str | os.PathLike[str]) -> Table:
     Raises
     ------
     RecordingError
-        For a file too large, binary or not UTF-8, an empty file, a ragged row, an empty or duplicate header name, or a cell that is not a number
-        (naming the line and column).
+        For a file too large, binary or not UTF-8, an empty file, a ragged row, an empty or duplicate header
+        name, or a cell that is not a number (naming the line and column).
     """
     p = str(path)
     try:

@@ -62,10 +62,12 @@ def run(args) -> int:
     duration = args.time_scale * model.duration_s
     longest = 3.0 * duration + 1.0 if args.policy == "triggered" else duration  # as tfs.replay.replay runs it
     scaled = f" with --time-scale {args.time_scale:g}" if args.time_scale != 1.0 else ""
-    check_samples(duration, rate, longest_s=longest, what=f"MODEL {args.model}{scaled}", options="--rate or --time-scale")
+    check_samples(duration, rate, longest_s=longest, what=f"MODEL {args.model}{scaled}",
+                  options="--rate or --time-scale")
     unknown = [name for name in goals if name not in model.joint_names]
     if unknown:
-        raise UsageError(f"--goal {unknown[0]}: MODEL {args.model} has no such DOF; it has {', '.join(model.joint_names)}")
+        raise UsageError(f"--goal {unknown[0]}: MODEL {args.model} has no such DOF; it has "
+                         f"{', '.join(model.joint_names)}")
     with blame("MODEL", args.model):
         if goals:
             model = model.with_goals(goals)

@@ -10,7 +10,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..checks import CommandError, UsageError, blame, check_outputs, check_samples, count, nonnegative_s, parse_pushes, positive, positive_hz
+from ..checks import (CommandError, UsageError, blame, check_outputs, check_samples, count, nonnegative_s, parse_pushes,
+                      positive, positive_hz)
 
 MAX_CONTROL_TICKS = 1_000_000
 """Most control periods one simulation runs (40 min at 420 Hz; the state history alone is ~0.6 GB)."""
@@ -71,8 +72,8 @@ def run(args) -> int:
     with blame("MODEL", args.model):
         planner = TFSPlanner(model, rate_hz=args.rate, policy=args.policy)
     duration = max([model.duration_s] + [p.t_end_s for p in pushes]) + args.settle
-    n_ticks = check_samples(duration, args.rate, what=f"the simulation of MODEL {args.model} (with pushes and --settle)",
-                            options="--rate, --time-scale, --settle or the push times", limit=MAX_CONTROL_TICKS)
+    n_ticks = check_samples(duration, args.rate,
+                            what=f"the simulation of MODEL {args.model} (with pushes and --settle)", options="--rate, --time-scale, --settle or the push times", limit=MAX_CONTROL_TICKS)
     if n_ticks * args.substeps > MAX_PLANT_STEPS:
         raise UsageError(f"--substeps {args.substeps} x {n_ticks} control periods is more plant steps than the limit "
                          f"of {MAX_PLANT_STEPS:,}; lower --substeps or --rate")
