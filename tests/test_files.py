@@ -140,3 +140,8 @@ def test_load_json_refuses_deep_nesting_and_non_finite_numbers(tmp_path):
     p.write_text('{"a": ')
     with pytest.raises(InputFileError, match="not valid JSON .* line 1"):
         load_json(p)
+
+
+def test_a_device_is_written_in_place_not_replaced():
+    atomic_write(os.devnull, "discarded")
+    assert os.path.exists(os.devnull) and not os.path.isfile(os.devnull)  # still the character device

@@ -17,6 +17,7 @@ import contextlib
 import gzip
 import json
 import os
+import stat
 import tempfile
 import zlib
 from collections.abc import Iterable, Iterator
@@ -59,13 +60,19 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
 
     The writer inside the block may open the yielded path by name (e.g. ``fig.savefig(tmp)``, a compiler's
     ``-o tmp``). On success the file is fsync'ed and renamed onto ``path``; on any exception it is removed and
-    ``path`` is untouched. A symbolic link at ``path`` is written through (its target is replaced).
+    ``path`` is untouched. A symbolic link at ``path`` is written through (its target is replaced); a pipe or a
+    device (``/dev/stdout``) is written in place.
 
     Raises
     ------
     OutputPathError
         If the folder of ``path`` does not exist or ``path`` is a folder.
     """
+    with contextlib.suppress(OSError):
+        mode = os.stat(path).st_mode
+        if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):  # a pipe or a device (/dev/stdout): nothing to replace
+            yield Path(path)
+            return
     target = Path(os.path.realpath(path)) if os.path.islink(path) else Path(path)
     folder = output_folder(target)
     suffix = "".join(target.suffixes[-2:])  # keeps .png / .csv / .txt.gz for writers that go by the extension
