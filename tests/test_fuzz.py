@@ -169,6 +169,10 @@ def _check_output(path: Path) -> None:
 
             plan = replay(load_model(path))
             assert np.all(np.isfinite(plan.theta))
+        else:
+            from tfs.trainer import load_reference
+
+            assert np.all(np.isfinite(load_reference(path).trajectory))
 
 
 def run_and_check(folder: Path, argv: list, outputs: list[str], *, names: tuple = ()) -> int:
@@ -208,15 +212,18 @@ FUZZ = settings(max_examples=2 * settings.default.max_examples,  # cheap example
 
 
 @FUZZ
-@given(kind=st.sampled_from(["ue-adl", "csv", "ui-prmd"]), data=st.data())
-def test_fit_of_a_mutated_recording(kind, data):
+@given(kind=st.sampled_from(["ue-adl", "csv", "ui-prmd"]), command=st.sampled_from(["fit", "make-reference"]),
+       data=st.data())
+def test_commands_on_a_mutated_recording(kind, command, data):
     content = data.draw(mutated(kind), label="recording")
     name = {"ue-adl": UE_ADL_NAME, "csv": "rec.csv", "ui-prmd": UI_PRMD_NAME}[kind]
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         (folder / name).write_bytes(content)
         (folder / "old.json").write_bytes(b'{"an": "existing output"}')
-        run_and_check(folder, ["fit", folder / name, "-o", folder / "old.json"], ["old.json"], names=(folder / name,))
+        argv = (["fit", folder / name, "-o", folder / "old.json"] if command == "fit"
+                else ["compare", "--make-reference", folder / "old.json", folder / name])
+        run_and_check(folder, argv, ["old.json"], names=(folder / name,))
 
 
 @FUZZ
@@ -230,7 +237,7 @@ def test_commands_on_a_mutated_model(content, command):
                 "rollout": ["rollout", folder / "m.json", "-o", folder / "out.csv"],
                 "rollout-triggered": ["rollout", folder / "m.json", "-o", folder / "out.csv", "--policy", "triggered"],
                 "compare": ["compare", folder / "m.json", folder / UI_PRMD_NAME]}[command]
-        run_and_check(folder, argv, ["out.csv"], names=(folder / "m.json",))
+        run_and_check(folder, argv, ["out.csv"], names=(folder / "m.json", folder / UI_PRMD_NAME))
 
 
 # -- command lines ---------------------------------------------------------------------------------------------------

@@ -467,11 +467,11 @@ class MovementModel:
                 raise ModelError(f"segment {k} has {s.n_dofs} DOFs, the model {D} ({names})")
             if abs(s.t_start_s - t) > TIME_TOL_S:
                 raise ModelError(f"segment {k} starts at {s.t_start_s:.9g} s but the previous one ends at {t:.9g} s")
-            for d, name in enumerate(names):
-                problem = implausible_angle(s.goal[d] - self.start[d], span=True)
-                if problem:
-                    raise ModelError(f"segment {k}, DOF {name}: the goal {problem} from the start")
-            for dof in s.pieces:
+            for d, (name, dof) in enumerate(zip(names, s.pieces)):
+                for what, goal in [("the goal", s.goal[d])] + [(f"piece {j}'s goal", p.goal) for j, p in enumerate(dof)]:
+                    problem = implausible_angle(goal - self.start[d], span=True)
+                    if problem:
+                        raise ModelError(f"segment {k}, DOF {name}: {what} {problem} from the start")
                 for p in dof:
                     if p.params.n_primitives != self.params.n_primitives:
                         raise ModelError(f"segment {k}: a piece has {p.params.n_primitives} primitives, the model "

@@ -930,7 +930,11 @@ def load_reference(path: str | os.PathLike) -> Reference:
     if isinstance(data, dict) and data.get("format") == "tfs-movement-model":
         from .model import model_from_dict
 
-        return reference_from_model(model_from_dict(data, where=p), name=Path(p).stem)
+        model = model_from_dict(data, where=p)
+        try:
+            return reference_from_model(model, name=Path(p).stem)
+        except (ValueError, RuntimeError) as exc:  # its replay failed: the message names the model file
+            raise TrainerError(f"{p}: {exc}") from None
     return reference_from_dict(data, where=p)
 
 

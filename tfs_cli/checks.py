@@ -11,7 +11,7 @@ from pathlib import Path
 from tfs.files import OutputPathError, output_folder, refuse_overwriting
 
 __all__ = ["MAX_OUTPUT_SAMPLES", "CommandError", "UsageError", "blame", "check_output_folder", "check_outputs",
-           "check_samples", "count", "nonnegative_s", "parse_pushes", "positive", "positive_hz"]
+           "check_plan", "check_samples", "count", "nonnegative_s", "parse_pushes", "positive", "positive_hz"]
 
 MAX_OUTPUT_SAMPLES = 10_000_000
 """Most samples (rows) one command produces: rate x duration beyond it is refused up front (10 million rows of
@@ -143,3 +143,20 @@ def parse_pushes(texts, robot=None) -> tuple:
             raise UsageError(f"--push {text!r}: {str(exc).removeprefix(f'push {text!r}: ')}") from None
         pushes.append(push)
     return tuple(pushes)
+
+
+def check_plan(theta, model, what: str) -> None:
+    """Refuse (:class:`CommandError`) a plan ``theta`` (n_samples, n_dofs) [rad] that is not finite or moves a DOF
+    further from the model's start than any joint can (:func:`tfs.recording.implausible_angle`): a result that
+    cannot be right is never written."""
+    import numpy as np
+
+    from tfs.recording import implausible_angle
+
+    for d, name in enumerate(model.joint_names):
+        moved = theta[:, d] - model.start[d]
+        worst = int(np.argmax(np.where(np.isfinite(moved), np.abs(moved), np.inf)))
+        problem = implausible_angle(moved[worst], span=True)
+        if problem:
+            raise CommandError(f"{what}: the plan of {name} at sample {worst} {problem} from its start; the model "
+                               "does not hold a usable movement (was the file edited?)")

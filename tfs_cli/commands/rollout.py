@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..checks import UsageError, blame, check_outputs, check_samples, positive, positive_hz
+from ..checks import UsageError, blame, check_outputs, check_plan, check_samples, positive, positive_hz
 
 
 def parse_goals(text: str | None) -> dict[str, float]:
@@ -74,6 +74,7 @@ def run(args) -> int:
         if args.time_scale != 1.0:
             model = model.with_time_scale(args.time_scale)
         plan = replay(model, rate_hz=args.rate, policy=args.policy)
+    check_plan(plan.theta, model, f"MODEL {args.model}")
     cols = {name: plan.theta[:, d] for d, name in enumerate(model.joint_names)}
     write_csv(args.output, cols, time_s=plan.time_s)
     print(f"{args.output}: {plan.time_s.size} samples at {rate:.6g} Hz, {plan.time_s[-1]:.3f} s, policy {args.policy}")
