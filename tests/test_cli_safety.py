@@ -203,7 +203,8 @@ def test_a_push_that_throws_the_arm_says_so(work, capsys):
 def test_ctrl_c_during_simulate_exits_130_without_traceback(work):
     env = dict(os.environ, PYTHONPATH=os.getcwd())
     proc = subprocess.Popen([sys.executable, "-m", "tfs_cli.main", "simulate", str(work / "m.json"), "-o",
-                             str(work / "o.csv"), "--settle", "300"], stderr=subprocess.PIPE, text=True, env=env)
+                             str(work / "o.csv"), "--settle", "300"], stderr=subprocess.PIPE, text=True, env=env,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # as in a terminal
     time.sleep(4.0)  # imports and model loading take ~1.5 s; the simulation of 307 s runs for more than 10 s
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
