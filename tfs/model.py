@@ -71,11 +71,12 @@ import numpy as np
 
 from . import __version__
 from .driver import ChainPiece, run_chain
+from .files import atomic_write, load_json
 from .stepper import StepperError
 from .learning import DEFAULT_RELATIVE_RIDGE, fit_constrained, primitive_regressors, savgol_velocity
 from .params import PAPER, ParameterError, TFSParams, settings_kwargs
 from .noise import SMOOTH_POLYORDER, noise_sigma_rad, smooth_to_noise
-from .recording import RecordingWarning, format_ranges
+from .recording import SPIKE_SPEED_RAD_S, RecordingWarning, format_ranges, implausible_angle
 from .segmentation import DEFAULT_SEGMENTATION, SegmentationSettings, segment
 
 __all__ = [
@@ -456,6 +457,10 @@ class MovementModel:
         object.__setattr__(self, "rate_hz", _real("MovementModel.rate_hz", self.rate_hz, positive=True))
         object.__setattr__(self, "start", _array("MovementModel.start", self.start, (D,)))
         object.__setattr__(self, "start_velocity", _array("MovementModel.start_velocity", self.start_velocity, (D,)))
+        for d, name in enumerate(names):  # the recordings' rule: a plausible start and range of motion
+            problem = implausible_angle(self.start[d])
+            if problem:
+                raise ModelError(f"the start of DOF {name} {problem}")
         segs = tuple(self.segments)
         if not segs:
             raise ModelError("a movement model needs at least one segment")
@@ -467,7 +472,11 @@ class MovementModel:
                 raise ModelError(f"segment {k} has {s.n_dofs} DOFs, the model {D} ({names})")
             if abs(s.t_start_s - t) > TIME_TOL_S:
                 raise ModelError(f"segment {k} starts at {s.t_start_s:.9g} s but the previous one ends at {t:.9g} s")
-            for dof in s.pieces:
+            for d, (name, dof) in enumerate(zip(names, s.pieces)):
+                for what, goal in [("the goal", s.goal[d])] + [(f"piece {j}'s goal", p.goal) for j, p in enumerate(dof)]:
+                    problem = implausible_angle(goal - self.start[d], span=True)
+                    if problem:
+                        raise ModelError(f"segment {k}, DOF {name}: {what} {problem} from the start")
                 for p in dof:
                     if p.params.n_primitives != self.params.n_primitives:
                         raise ModelError(f"segment {k}: a piece has {p.params.n_primitives} primitives, the model "
@@ -535,6 +544,9 @@ class MovementModel:
         for key, value in goals.items():
             d = self.dof_index(key)
             new = _real(f"goal of {self.joint_names[d]}", value)
+            problem = implausible_angle(new)
+            if problem:
+                raise ModelError(f"goal of {self.joint_names[d]}: {problem}")
             s = segs[k]
             base_a = self.start[d] if k == 0 else segs[k - 1].goal[d]
             dof = _remap_dof(s.pieces[d], float(s.start[d]), float(s.goal[d]), float(s.start[d]), new, base_a,
@@ -851,6 +863,30 @@ def stretch_velocity(Q, rate_hz: float, window_s: float, jumps) -> np.ndarray:
     return out
 
 
+MAX_FAST_STEP_FRACTION = 0.5
+"""A recording in which more than this fraction of the steps of every DOF is faster than
+:data:`tfs.recording.SPIKE_SPEED_RAD_S` (2000 deg/s) is no human movement at its stated rate: the rate (or the
+time column's unit) is wrong, and the fit refuses it instead of fitting a movement a thousand times too fast."""
+
+
+def _check_sampling(recording, where: str) -> None:
+    """Refuse a recording whose sampling rate cannot be right (a time column in milliseconds, a wrong --rate)."""
+    from .stepper import MAX_RATE_HZ, MIN_RATE_HZ
+
+    rate = float(recording.rate_hz)
+    if not MIN_RATE_HZ <= rate <= MAX_RATE_HZ:
+        hint = ("; is the time column in milliseconds? it must be in seconds" if rate < MIN_RATE_HZ else "")
+        raise FitError(f"{where}: sampled at {rate:g} Hz (time step {1.0 / rate:g} s), outside the {MIN_RATE_HZ:g} to "
+                       f"{MAX_RATE_HZ:g} Hz a movement model is stepped at{hint}")
+    speed = np.abs(np.diff(np.asarray(recording.angles_rad, dtype=float), axis=0)) * rate
+    if speed.shape[0] >= 2:
+        fast = np.mean(speed > SPIKE_SPEED_RAD_S, axis=0)
+        if np.all(fast > MAX_FAST_STEP_FRACTION):
+            raise FitError(f"{where}: at {rate:g} Hz, {100 * float(fast.min()):.0f} % or more of every DOF's steps "
+                           f"are faster than {math.degrees(SPIKE_SPEED_RAD_S):.0f} deg/s, which no human joint "
+                           "moves: the sampling rate is wrong (check --rate, or that the time column is in seconds)")
+
+
 def fit_model(recording, *, settings: FitSettings = DEFAULT_FIT, params: TFSParams = PAPER,
               source: str | None = None, force: bool = False) -> MovementModel:
     """Fit a multi-joint movement model to a recording (module docstring).
@@ -872,6 +908,7 @@ def fit_model(recording, *, settings: FitSettings = DEFAULT_FIT, params: TFSPara
     MovementModel — its replay at any rate is the converged solution the fit matched to the recording.
     """
     raw = np.asarray(recording.angles_rad, dtype=float)
+    _check_sampling(recording, recording.source if source is None else source)
     # The median-step rate of float time stamps is off by round-off (99.99999999999991 Hz for 100 Hz files): the
     # model keeps the rate rounded to 1e-9 relative, so that piece instants are whole sample counts / rate.
     rate = float(recording.rate_hz)
@@ -1063,36 +1100,30 @@ def model_from_dict(data: dict, *, where: str = "model") -> MovementModel:
                 segs.append(Segment(t_start_s=_get(s, "t_start_s", sw), duration_s=_get(s, "duration_s", sw),
                                     start=_get(s, "start", sw, list), goal=_get(s, "goal", sw, list),
                                     pieces=tuple(dofs)))
-            except ModelError as exc:
+            except (ModelError, TypeError, ValueError) as exc:
                 raise ModelError(f"{sw}: {exc}") from None
         return MovementModel(joint_names=tuple(_get(data, "joint_names", where, list)),
                              rate_hz=_get(data, "rate_hz", where), start=_get(data, "start", where, list),
                              start_velocity=_get(data, "start_velocity", where, list), segments=tuple(segs),
                              params=params, fit=fit, provenance=_get(data, "provenance", where, dict))
-    except ParameterError as exc:
-        raise ModelError(f"{where}: {exc}") from None
+    except (ParameterError, ModelError, TypeError, ValueError) as exc:  # every message names the file
+        raise (exc if str(exc).startswith(where) else ModelError(f"{where}: {exc}")) from None
 
 
 def save_model(model: MovementModel, path: str | os.PathLike) -> Path:
     """Write ``model`` as JSON (floats as shortest round-trip repr: load gives identical numbers)."""
     if not isinstance(model, MovementModel):
         raise ModelError(f"save_model needs a MovementModel, got {type(model).__name__}")
-    out = Path(path)
-    out.write_text(json.dumps(model_to_dict(model), indent=1, allow_nan=False) + "\n", encoding="utf-8")
-    return out
+    return atomic_write(path, json.dumps(model_to_dict(model), indent=1, allow_nan=False) + "\n")
 
 
 def load_model(path: str | os.PathLike) -> MovementModel:
     """Read and validate a model file written by :func:`save_model`; raises :class:`ModelError` with the reason."""
     p = str(path)
     try:
-        text = Path(p).read_text(encoding="utf-8")
+        data = load_json(p, what="model file")
     except FileNotFoundError:
         raise ModelError(f"{p}: model file not found") from None
-    except UnicodeDecodeError as exc:
-        raise ModelError(f"{p}: not UTF-8 text ({exc})") from None
-    try:
-        data = json.loads(text, parse_constant=lambda c: (_ for _ in ()).throw(ModelError(f"{p}: {c} in model")))
-    except json.JSONDecodeError as exc:
-        raise ModelError(f"{p}: not valid JSON ({exc.msg} at line {exc.lineno} column {exc.colno})") from None
+    except ValueError as exc:
+        raise ModelError(str(exc)) from None
     return model_from_dict(data, where=p)

@@ -13,6 +13,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from ..checks import UsageError, blame, check_outputs
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("compare", help="score an execution against a reference (Virtual Trainer)",
@@ -32,33 +34,35 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    import sys
-
     from tfs import trainer as T
     from tfs.datasets import UI_PRMD_TRAINER_JOINTS, load_recording, load_recording_for
 
+    inputs = [("REC", p) for p in args.paths] + [("--incorrect", p) for p in args.incorrect]
+    if args.references is not None and args.references.is_dir():
+        inputs += [("--references", p) for p in sorted(args.references.glob("*.json"))]
+    check_outputs([("--make-reference", args.make_reference), ("--plot", args.plot)], inputs)
     if args.make_reference is not None:
         joints = None
         if args.joints is not None:
             joints = (UI_PRMD_TRAINER_JOINTS["R"] if args.joints.strip() == "ui-prmd"
                       else [j.strip() for j in args.joints.split(",") if j.strip()])
-        ref = T.make_reference([load_recording(p, joints=joints) for p in args.paths],
-                               incorrect=[load_recording(p, joints=joints) for p in args.incorrect], name=args.name)
+        recs = [load_recording(p, joints=joints) for p in args.paths]
+        incorrect = [load_recording(p, joints=joints) for p in args.incorrect]
+        with blame("REC", " ".join(map(str, args.paths))):
+            ref = T.make_reference(recs, incorrect=incorrect, name=args.name)
         T.save_reference(ref, args.make_reference)
         print(f"wrote {args.make_reference}: reference {ref.name!r} from {ref.n_demos} demonstration(s), "
               f"{ref.n_segments} segment(s), joints {', '.join(ref.joint_names)}")
         return 0
     if len(args.paths) != 2:
-        print("tfs compare: give REFERENCE.json RECORDING (or --make-reference OUT.json REC ...)", file=sys.stderr)
-        return 2
+        raise UsageError("give REFERENCE.json RECORDING (or --make-reference OUT.json REC ...)")
     if args.joints is not None:
-        print("tfs compare: --joints applies with --make-reference; a reference scores its own joints",
-              file=sys.stderr)
-        return 2
+        raise UsageError("--joints applies with --make-reference; a reference scores its own joints")
     ref = T.load_reference(args.paths[0])
     rec = load_recording_for(args.paths[1], ref.joint_names)
     refs = T.load_references(args.references) if args.references is not None else ()
-    result = T.compare(ref, rec, references=refs)
+    with blame("RECORDING", args.paths[1]):
+        result = T.compare(ref, rec, references=refs)
     if args.plot is not None:
         T.plot_comparison(ref, result, args.plot)
     if args.json:
