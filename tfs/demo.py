@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .params import PAPER, TFSParams
+from .params import PAPER, SERVO_GAINS, TFSParams
 from .report import Report, run_stage
 
 __all__ = ["DemoSettings", "run_demo", "run_report", "OutputExistsError"]
@@ -29,12 +29,10 @@ push window (5.0-7.5 s) covers the end of the last phase (hand home) and the fin
 falls mid-movement; with the timed policy the arm then rejoins the unperturbed run only when the plan's pieces
 converge to their common sub-goal (measured: 3.9 s after release, against 0.4 s at the recorded speed)."""
 
-DEMO_KP = 3600.0
-DEMO_KD = 120.0
-"""Computed-torque PD gains of the demo [1/s^2], [1/s] (critically damped, 60 rad/s, 0.14 rad per 420 Hz
-period). The gains act on accelerations, so a joint's torque stiffness is M*Kp, small for the light forearm:
-with Kp = 400 the 80 N push deflects the elbow by 33 deg; with 3600, by 10 deg, and every torque stays within
-the URDF's effort limits (peak 0.30 of the limit)."""
+DEMO_KP = SERVO_GAINS.kp_per_s2
+DEMO_KD = SERVO_GAINS.kd_per_s
+"""Computed-torque PD gains of the demo [1/s^2], [1/s]: :data:`tfs.params.SERVO_GAINS`, the ones ``tfs verify``
+checks."""
 
 
 class OutputExistsError(FileExistsError):

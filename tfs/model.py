@@ -177,9 +177,11 @@ class FitSettings:
         |w| = 58 and the elbow's plan bends by 119 deg (peak torque 14x the URDF limit); 64 gives 13 deg and
         0.80 of the limits; 16 gives 5 deg but costs fit accuracy on the benchmark (worst DOF 30 % of ROM
         against 4.8 % unbounded: the refinement then splits into many tiny pieces).
-    stable_weights : bool — raise a piece's ridge tenfold while its weights make the mu-coupled mixture unstable
-        with the robot blocked or PD-servoed (the tier-2 check of proofs/; DESIGN §4: signed weights can). With
-        ridge -> infinity the weights tend to the uniform mixture, which is stable, so this ends.
+    stable_weights : bool — raise a piece's ridge tenfold until its weights are proved stable, exactly, with the
+        robot blocked at every hold angle, PD-servoed and under computed torque with the gains the simulation runs
+        (:func:`proofs.pieces.fit_piece_proved`, the check ``tfs verify`` makes; DESIGN §4: signed weights can be
+        unstable). With ridge -> infinity the weights tend to the uniform mixture, whose positive weights are
+        proved; a piece still unproved at the largest ridge raises :class:`FitError` (never kept silently).
     end_weight : float — weight of the exit-state rows (end position, end velocity), relative to all other rows.
     end_velocity_weight_s : float — the end-velocity row's scale [s].
     sensitivity_weight : float — when a DOF's chain fails the conditioning check, it is refitted with rows that
@@ -643,10 +645,14 @@ def _fit_piece(q, qd, theta0: float, v0: float, rate_hz: float, base: TFSParams,
         ridge *= 10.0  # more weight towards the uniform mixture (sum |w| = 1) until the bound holds
         w = fit_constrained(A, b, ridge=ridge * base)
     if settings.stable_weights:
-        from proofs.tier2 import weights_locally_stable
+        from proofs.pieces import fit_piece_proved
 
-        while ridge < MAX_RIDGE_REL and not weights_locally_stable(w, G, params):
-            ridge *= 10.0  # towards the uniform mixture, whose blocked-robot equilibrium is stable (w_i > 0)
+        while not fit_piece_proved(w, G, params):
+            if ridge >= MAX_RIDGE_REL:
+                raise FitError(f"a piece of {L} samples (G = {G:.6g} rad) has no weights up to the relative ridge "
+                               f"{MAX_RIDGE_REL:g} proved stable (blocked at every hold, PD servo, computed torque); "
+                               "fit with stable_weights=False to keep unproved pieces")
+            ridge *= 10.0  # towards the uniform mixture, whose positive weights have the hold-free certificate
             w = fit_constrained(A, b, ridge=ridge * base)
     return float(q[-1]), w, params, theta0 + X @ w, float(V[-1] @ w)
 

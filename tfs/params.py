@@ -130,5 +130,27 @@ def validate_rate_hz(rate_hz, *, error: type[Exception] = ValueError, name: str 
     return rate
 
 
+@dataclass(frozen=True, kw_only=True)
+class ServoGains:
+    """PD gains of the joint servo that tracks the plan (computed torque: a_ref = theta'' + Kd (theta' - q') +
+    Kp (theta - q); PD servo: q'' = Kp (theta - q) - Kd q').
+
+    Attributes: ``kp_per_s2`` [1/s^2], ``kd_per_s`` [1/s] (they act on accelerations).
+    """
+
+    kp_per_s2: float
+    kd_per_s: float
+
+    def __post_init__(self) -> None:
+        _check_positive_finite("ServoGains.kp_per_s2", self.kp_per_s2)
+        _check_positive_finite("ServoGains.kd_per_s", self.kd_per_s)
+
+
+SERVO_GAINS = ServoGains(kp_per_s2=3600.0, kd_per_s=120.0)
+"""The gains the demo and ``tfs simulate`` run and ``tfs verify`` checks (critically damped, 60 rad/s, 0.14 rad per
+420 Hz period). With Kp = 400 the demo's 80 N push deflects the elbow by 33 deg; with 3600, by 10 deg, and every
+torque stays within the URDF's effort limits (peak 0.30 of the limit)."""
+
+
 PAPER = TFSParams()
 """The paper's parameter set (N = 20, gamma = eps = 0.005, beta = 4, mu = 3, tau 15..2000)."""

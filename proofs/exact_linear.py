@@ -1,0 +1,384 @@
+"""Exact (rational) decisions about the linearisation of one fitted piece: characteristic polynomials, Routh's
+count of right-half-plane roots, and a Lyapunov certificate that holds for every hold angle at once.
+
+Notation (one DOF, N primitives, weights w, time constants T = diag(tau), K = beta I + mu 1 w^T). With the robot
+blocked at theta_R = h, the equilibrium is x_i = c = (beta G + mu h) / (beta + mu sum w) and the Jacobian of the
+graph there is (:func:`proofs.pieces.structure_obligation` checks this on the CasADi tape)::
+
+    A(alpha) = [[0, I], [-alpha T K, -alpha T]],      alpha = gamma + c^2 / (G^2 + eps) > 0,
+
+so the hold enters only through alpha. Its characteristic polynomial, by the matrix determinant lemma
+(q_i(s) = s^2 + d_i s + beta d_i, d_i = alpha tau_i)::
+
+    p(s) = prod_i q_i(s) + mu sum_i w_i d_i prod_{j != i} q_j(s).
+
+With a PD servo q'' = Kp (theta - q) - Kd q' (theta_R = q) and r(s) = s^2 + Kd s + Kp, at alpha = gain(G)::
+
+    p(s) = r(s) prod_i q_i(s) + mu (s^2 + Kd s) sum_i w_i d_i prod_{j != i} q_j(s).
+
+Every number is an exact rational (gmpy2's ``mpq`` when gmpy2 is installed, else :class:`fractions.Fraction`:
+the same values, gmpy2 is only faster): a float parameter is taken at its exact binary value (the number the
+stepper computes with).
+
+The hold-free certificate. For a symmetric Q > 0 with Q T K symmetric, Q T K > 0 and Q T + T Q > 0,
+``V = 1/2 x^T (Q T K) x + 1/(2 alpha) v^T Q v`` gives ``V' = -1/2 v^T (Q T + T Q) v`` for every alpha > 0, and
+V' = 0 forces v = 0 and then x = 0 (K is invertible): A(alpha) is Hurwitz for every alpha > 0, i.e. for every hold
+angle. Q T K symmetric fixes Q's off-diagonal from u = Q T 1: ``Q_ij = mu (w_i u_j - u_i w_j) / (beta (tau_j -
+tau_i))``, ``Q_ii = (u_i - sum_{j != i} Q_ij tau_j) / tau_i``; u = w gives Q = diag(w / tau), the certificate of
+positive weights. u is searched in floats (:func:`search_hold_free_u`); the check is exact.
+"""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+from typing import Sequence
+
+import numpy as np
+
+from .certificates import CertificateError, ldl_pivots
+
+try:  # exact rationals and integers in C; the same values as Fraction and int
+    from gmpy2 import gcd as _gmp_gcd, mpq as _rational, mpz as _int
+
+    def _gcd(a, b):
+        return _int(_gmp_gcd(a, b))
+except ImportError:  # pragma: no cover - gmpy2 is a dependency, Fraction is the fallback
+    from math import gcd as _gcd
+
+    _rational = Fraction
+
+__all__ = ["exact", "blocked_charpoly", "servo_charpoly", "routh_rhp_count", "hold_free_Q", "check_hold_free",
+           "search_hold_free_u", "positive_definite", "servo_matrix_float", "servo_lyapunov_hurwitz"]
+
+
+def exact(value) -> Fraction:
+    """The exact rational value of a number (a float's binary value; Fractions and ints unchanged)."""
+    if isinstance(value, _rational):
+        return value
+    if isinstance(value, Fraction):
+        return _rational(value.numerator, value.denominator)
+    if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+        return _rational(int(value))
+    return _rational(float(value))
+
+
+def _mul(a: list, b: list) -> list:
+    """Product of polynomials given by ascending coefficients."""
+    out = [_rational(0)] * (len(a) + len(b) - 1)
+    for i, ai in enumerate(a):
+        if ai:
+            for j, bj in enumerate(b):
+                out[i + j] += ai * bj
+    return out
+
+
+def _div_monic_quadratic(p: list, b1: Fraction, b0: Fraction) -> list:
+    """p / (s^2 + b1 s + b0) for a p that it divides exactly (ascending coefficients)."""
+    n = len(p) - 1
+    rem = list(p)
+    out = [_rational(0)] * (n - 1)
+    for k in range(n, 1, -1):
+        c = rem[k]
+        out[k - 2] = c
+        rem[k - 1] -= c * b1
+        rem[k - 2] -= c * b0
+    if rem[0] or rem[1]:
+        raise ArithmeticError("the quadratic does not divide the product")
+    return out
+
+
+def _mixture_parts(alpha: Fraction, w: Sequence[Fraction], tau: Sequence[Fraction], beta: Fraction):
+    """(prod_i q_i, sum_i w_i d_i prod_{j != i} q_j) as ascending coefficient lists."""
+    quads = [(alpha * t, beta * alpha * t) for t in tau]  # q_i = s^2 + d_i s + beta d_i
+    prod = [_rational(1)]
+    for d, bd in quads:
+        prod = _mul(prod, [bd, d, _rational(1)])
+    coupled = [_rational(0)] * (len(prod) - 2)
+    for wi, (d, bd) in zip(w, quads):
+        others = _div_monic_quadratic(prod, d, bd)
+        f = wi * d
+        for k, c in enumerate(others):
+            coupled[k] += f * c
+    return prod, coupled
+
+
+def blocked_charpoly(alpha, w, tau, beta, mu) -> list:
+    """Ascending coefficients of det(s I - A(alpha)) for the blocked robot (module docstring), exact."""
+    alpha, beta, mu = exact(alpha), exact(beta), exact(mu)
+    prod, coupled = _mixture_parts(alpha, [exact(x) for x in w], [exact(t) for t in tau], beta)
+    return [p + mu * (coupled[k] if k < len(coupled) else 0) for k, p in enumerate(prod)]
+
+
+def servo_charpoly(alpha, w, tau, beta, mu, kp, kd) -> list:
+    """Ascending coefficients of the PD-servo loop's characteristic polynomial (module docstring), exact."""
+    alpha, beta, mu, kp, kd = (exact(v) for v in (alpha, beta, mu, kp, kd))
+    prod, coupled = _mixture_parts(alpha, [exact(x) for x in w], [exact(t) for t in tau], beta)
+    a = _mul([kp, kd, _rational(1)], prod)
+    b = _mul([_rational(0), kd, _rational(1)], coupled)
+    return [a[k] + mu * (b[k] if k < len(b) else 0) for k in range(len(a))]
+
+
+def _int_of(v):
+    return v.numerator if v.denominator == 1 else int(v)
+
+
+def _integer_row(values) -> list:
+    """Rationals scaled by one positive factor into coprime integers (signs kept)."""
+    den = 1
+    for v in values:
+        den = den * v.denominator // _gcd(den, v.denominator)
+    ints = [_int_of(v * den) for v in values]
+    g = 0
+    for i in ints:
+        g = _gcd(g, i)
+    return [i // g for i in ints] if g > 1 else ints
+
+
+def routh_rhp_count(coeffs_ascending: Sequence) -> int | None:
+    """Number of roots with positive real part of a real polynomial with a positive leading coefficient, by
+    Routh's array in exact arithmetic; None when a first-column entry is zero (a degenerate array: roots on or
+    symmetric about the imaginary axis; the caller decides such a point otherwise). 0 means Hurwitz.
+
+    Each row is kept as coprime integers times a positive factor (the signs, and so the count, are Routh's):
+    ``next_j = sign(c0) (c0 p_(j+1) - p0 c_(j+1))`` for the rows p (previous) and c (current).
+    """
+    a = [exact(c) for c in reversed(list(coeffs_ascending))]  # descending
+    if a[0] <= 0:
+        raise ValueError("routh_rhp_count needs a positive leading coefficient")
+    n = len(a) - 1
+    width = n // 2 + 1
+    prev = _integer_row(a[0::2] + [_rational(0)] * (width - len(a[0::2])))
+    cur = _integer_row(a[1::2] + [_rational(0)] * (width - len(a[1::2])))
+    first = [prev[0], cur[0]]
+    for _ in range(n - 1):
+        if cur[0] == 0:
+            return None
+        c0, p0 = cur[0], prev[0]
+        sgn = 1 if c0 > 0 else -1
+        nxt = [sgn * (c0 * prev[j + 1] - p0 * cur[j + 1]) for j in range(width - 1)] + [0]
+        g = 0
+        for v in nxt:
+            g = _gcd(g, v)
+        if g > 1:
+            nxt = [v // g for v in nxt]
+        prev, cur = cur, nxt
+        first.append(cur[0])
+    first = first[: n + 1]
+    if any(f == 0 for f in first):
+        return None
+    return sum(1 for x, y in zip(first, first[1:]) if (x > 0) != (y > 0))
+
+
+def _bareiss_positive_definite(A: list) -> bool:
+    """True when the symmetric integer matrix A has every leading principal minor > 0 (Sylvester), by Bareiss's
+    fraction-free elimination (the k-th pivot is the k-th leading minor; every division is exact)."""
+    n = len(A)
+    A = [list(row) for row in A]
+    prev = 1
+    for k in range(n):
+        p = A[k][k]
+        if p <= 0:
+            return False
+        for i in range(k + 1, n):
+            aik = A[i][k]
+            row_i, row_k = A[i], A[k]
+            for j in range(k + 1, n):
+                row_i[j] = (row_i[j] * p - aik * row_k[j]) // prev
+        prev = p
+    return True
+
+
+def _grid_positive_definite(M: list, bits: int) -> bool:
+    """M > 0 shown through its rounding to the grid 2^-bits max|M_ij|: M = Mr + E with ||E||_2 <= ||E||_F <= rho
+    (bounded exactly), and Mr - rho I > 0 by Bareiss on integers (Weyl: then M > 0). False proves nothing."""
+    n = len(M)
+    top = max(abs(float(v)) for row in M for v in row)
+    if not math.isfinite(top) or top == 0:
+        return False
+    scale = 2 ** (bits - math.frexp(top)[1])  # integers of about ``bits`` bits
+    Mi = [[_int_of(_rational(round(v * scale))) for v in row] for row in M]
+    err2 = _rational(0)
+    for i in range(n):
+        for j in range(n):
+            e = M[i][j] * scale - Mi[i][j]
+            err2 += e * e
+    rho = int(math.isqrt(int(err2) + 1)) + 1  # rho^2 > err2, in grid units
+    return _bareiss_positive_definite([[Mi[i][j] - (rho if i == j else 0) for j in range(n)] for i in range(n)])
+
+
+def positive_definite(M: list) -> tuple[bool, str]:
+    """(True, '') when the symmetric rational matrix M is positive definite, else (False, why); exact.
+
+    First through its rounding to an integer grid and an exact bound on the rounding (fast); when that margin is too
+    small, by exact LDL^T in rationals."""
+    n = len(M)
+    if any(M[i][j] != M[j][i] for i in range(n) for j in range(i)):
+        return False, "not symmetric"
+    if _grid_positive_definite(M, 64) or _grid_positive_definite(M, 160):
+        return True, ""
+    try:
+        ldl_pivots(M)
+    except CertificateError as exc:
+        return False, str(exc)
+    return True, ""
+
+
+def hold_free_Q(u, w, tau, beta, mu) -> list:
+    """The matrix Q(u) of the hold-free certificate (module docstring), exact; u, w, tau of length N."""
+    u, w, tau = ([exact(x) for x in seq] for seq in (u, w, tau))
+    beta, mu = exact(beta), exact(mu)
+    n = len(w)
+    Q = [[_rational(0)] * n for _ in range(n)]
+    for i in range(n):
+        for j in range(n):
+            if i != j:
+                if tau[j] == tau[i]:
+                    raise ValueError("the hold-free certificate needs distinct time constants")
+                Q[i][j] = mu * (w[i] * u[j] - u[i] * w[j]) / (beta * (tau[j] - tau[i]))
+    for i in range(n):
+        Q[i][i] = (u[i] - sum(Q[i][j] * tau[j] for j in range(n) if j != i)) / tau[i]
+    return Q
+
+
+def check_hold_free(Q: list, w, tau, beta, mu) -> tuple[bool, dict]:
+    """Check the hold-free certificate exactly: Q symmetric, Q T K symmetric, Q T + T Q > 0 and Q T K > 0 (Q > 0
+    follows, by Lyapunov's theorem for the Hurwitz -T).
+
+    Returns (ok, evidence); evidence names the failed condition when not ok."""
+    w, tau = [exact(x) for x in w], [exact(t) for t in tau]
+    beta, mu = exact(beta), exact(mu)
+    n = len(w)
+    if any(Q[i][j] != Q[j][i] for i in range(n) for j in range(n)):
+        return False, {"failed": "Q is not symmetric"}
+    QT = [[Q[i][j] * tau[j] for j in range(n)] for i in range(n)]
+    QT1 = [sum(row) for row in QT]
+    QTK = [[beta * QT[i][j] + mu * QT1[i] * w[j] for j in range(n)] for i in range(n)]
+    if any(QTK[i][j] != QTK[j][i] for i in range(n) for j in range(n)):
+        return False, {"failed": "Q T K is not symmetric"}
+    damping = [[QT[i][j] + QT[j][i] for j in range(n)] for i in range(n)]
+    # Q > 0 follows from Q T + T Q > 0: -T is Hurwitz, and (-T) Q + Q (-T) < 0 forces Q > 0 (Lyapunov's theorem)
+    for name, M in (("Q T + T Q", damping), ("Q T K", QTK)):
+        ok, why = positive_definite(M)
+        if not ok:
+            return False, {"failed": f"{name} is not positive definite ({why})"}
+    return True, {"conditions": "Q T + T Q, Q T K positive definite (exact LDL^T), so Q too; Q T K symmetric"}
+
+
+def _float_basis(w, tau, beta, mu):
+    n = len(w)
+    T = np.diag(tau)
+    K = beta * np.eye(n) + mu * np.outer(np.ones(n), w)
+    dt = tau[None, :] - tau[:, None]
+    np.fill_diagonal(dt, 1.0)
+    fams = [[], [], []]
+    for k in range(n):
+        u = np.zeros(n)
+        u[k] = 1.0
+        Q = mu * (np.outer(w, u) - np.outer(u, w)) / (beta * dt)
+        np.fill_diagonal(Q, 0.0)
+        np.fill_diagonal(Q, (u - Q @ tau) / tau)
+        M3 = Q @ T @ K
+        for f, M in zip(fams, (Q, Q @ T + T @ Q, 0.5 * (M3 + M3.T))):
+            f.append(M)
+    return [np.array(f) for f in fams]
+
+
+def search_hold_free_u(w, tau, beta, mu, *, max_iter: int = 60) -> np.ndarray | None:
+    """A float u for which the hold-free certificate's three matrices are positive definite in floats, or None.
+
+    u = w first (positive weights); otherwise Kelley's cutting planes on max_u min_m lambda_min(M_m(u)) / scale_m
+    with trace Q(u) = 1 (an LP per iteration, scipy's HiGHS). The exact check decides; this only proposes.
+    """
+    from scipy.optimize import linprog
+
+    w = np.asarray(w, dtype=float)
+    tau = np.asarray(tau, dtype=float)
+    n = w.size
+    if np.all(w > 0):
+        return w.copy()
+    if n < 2 or np.unique(tau).size < n:
+        return None
+    fams = _float_basis(w, tau, beta, mu)
+    scales = [1.0, 2.0 * float(tau.max()), float(tau.max()) * (beta + mu * abs(float(w.sum())))]
+    trace = np.array([np.trace(M) for M in fams[0]])
+    cuts_A, cuts_b = [], []
+    for m, fam in enumerate(fams):  # start: every diagonal entry >= t
+        for i in range(n):
+            cuts_A.append(np.concatenate([-fam[:, i, i] / scales[m], [1.0]]))
+            cuts_b.append(0.0)
+    bound = 1e3 * max(1.0, float(np.abs(w).max()))
+    for _ in range(max_iter):
+        res = linprog(c=np.concatenate([np.zeros(n), [-1.0]]), A_ub=np.array(cuts_A), b_ub=np.array(cuts_b),
+                      A_eq=np.concatenate([trace, [0.0]])[None, :], b_eq=[1.0],
+                      bounds=[(-bound, bound)] * n + [(None, 1.0)], method="highs")
+        if not res.success:
+            return None
+        u = res.x[:n]
+        if res.x[n] <= 0:
+            return None  # the LP relaxation already has no positive margin: infeasible
+        worst = True
+        for m, fam in enumerate(fams):
+            M = np.tensordot(u, fam, axes=1)
+            lam, vec = np.linalg.eigh(0.5 * (M + M.T))
+            if lam[0] <= 1e-12 * max(1.0, abs(lam[-1])):
+                worst = False
+                for k in range(min(3, n)):
+                    if lam[k] > 0:
+                        break
+                    v = vec[:, k]
+                    cuts_A.append(np.concatenate([-np.einsum("i,kij,j->k", v, fam, v) / scales[m], [1.0]]))
+                    cuts_b.append(0.0)
+        if worst:
+            return u
+    return None
+
+
+def servo_matrix_float(alpha: float, w, tau, beta, mu, kp, kd) -> np.ndarray:
+    """The PD-servo loop's Jacobian (state x, v, q, q'; module docstring) in floats."""
+    w, tau = np.asarray(w, dtype=float), np.asarray(tau, dtype=float)
+    n = w.size
+    T = np.diag(tau)
+    K = beta * np.eye(n) + mu * np.outer(np.ones(n), w)
+    J = np.zeros((2 * n + 2, 2 * n + 2))
+    J[:n, n:2 * n] = np.eye(n)
+    J[n:2 * n, :n] = -alpha * T @ K
+    J[n:2 * n, n:2 * n] = -alpha * T
+    J[n:2 * n, 2 * n] = alpha * mu * tau
+    J[2 * n, 2 * n + 1] = 1.0
+    J[2 * n + 1, :n] = kp * w
+    J[2 * n + 1, 2 * n:] = (-kp, -kd)
+    return J
+
+
+def servo_lyapunov_hurwitz(alpha, w, tau, beta, mu, kp, kd) -> bool:
+    """True when a Lyapunov matrix proves the PD-servo Jacobian J Hurwitz, exactly: P (the float solution of
+    J^T P + P J = -I, taken as the exact dyadic it is) > 0 and -(J^T P + P J) > 0 in rationals. False proves
+    nothing (the caller then counts roots with Routh)."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    n = len(w)
+    Jf = servo_matrix_float(float(alpha), w, tau, float(beta), float(mu), float(kp), float(kd))
+    try:
+        Pf = solve_continuous_lyapunov(Jf.T, -np.eye(2 * n + 2))
+    except (ValueError, np.linalg.LinAlgError):
+        return False
+    Pf = 0.5 * (Pf + Pf.T)
+    if not np.all(np.isfinite(Pf)):
+        return False
+    P = [[exact(v) for v in row] for row in Pf]
+    alpha, beta, mu, kp, kd = (exact(v) for v in (alpha, beta, mu, kp, kd))
+    w, tau = [exact(v) for v in w], [exact(v) for v in tau]
+    m = 2 * n + 2
+    # columns of J, using its structure: x_l, v_l, q, q'
+    PJ = [[_rational(0)] * m for _ in range(m)]
+    for i in range(m):
+        Pi = P[i]
+        r = sum((Pi[n + k] * tau[k] for k in range(n)), _rational(0))  # sum_k P_i,(n+k) tau_k
+        for l in range(n):
+            PJ[i][l] = -alpha * (beta * tau[l] * Pi[n + l] + mu * w[l] * r) + kp * w[l] * Pi[2 * n + 1]
+            PJ[i][n + l] = Pi[l] - alpha * tau[l] * Pi[n + l]
+        PJ[i][2 * n] = alpha * mu * r - kp * Pi[2 * n + 1]
+        PJ[i][2 * n + 1] = Pi[2 * n] - kd * Pi[2 * n + 1]
+    M = [[-(PJ[i][j] + PJ[j][i]) for j in range(m)] for i in range(m)]
+    return positive_definite(P)[0] and positive_definite(M)[0]

@@ -1,0 +1,376 @@
+"""Exact verdicts for the pieces a movement model runs: blocked robot over every hold angle, PD servo and
+computed torque with the gains the simulation uses.
+
+A piece j of a DOF runs ``x_i' = v_i, v_i' = tau_i a(x_i) (-v_i + beta (G - x_i) + mu (theta_R - theta))`` from
+the switch, with G = goal - theta(switch): the plan's angle at the switch as the replay computes it
+(:func:`tfs.driver.run_chain`), its own eps, tau bank, beta, mu and weights. Three closed loops, each decided on
+the linearisation at its equilibrium (Lyapunov's indirect method: Hurwitz gives local exponential stability,
+an eigenvalue with Re > 0 instability):
+
+* **blocked**: theta_R held at any angle of the DOF's hold interval (:func:`hold_interval`). The Jacobian of the
+  graph there is A(alpha) (:mod:`proofs.exact_linear`; :func:`structure_obligation` checks it on the tape, in
+  every parameter and the hold): PROVED by the hold-free Lyapunov certificate (every hold at once), REFUTED by
+  a hold of the interval whose characteristic polynomial has a root with Re > 0 (Routh's count, exact), OPEN
+  otherwise, with the reason.
+* **servo**: theta_R = q, q'' = Kp (theta - q) - Kd q' (a PD-servoed joint, no model); Routh's count on the
+  exact characteristic polynomial at the equilibrium x_i = G.
+* **computed torque**: theta_R = theta + e, e'' = -Kd e' - Kp e (the robot's tracking error with an exact
+  model). The linearisation is block triangular (the error does not depend on the plan): its eigenvalues are
+  those of e (Hurwitz for Kp, Kd > 0) and of the unperturbed primitives, s^2 + d_i s + beta d_i with
+  d_i = tau_i a(G) > 0: PROVED for every piece whatever its weights when Kp, Kd, beta, tau_i > 0.
+
+The gains are :data:`tfs.params.SERVO_GAINS`, the ones ``tfs simulate`` and the demo run.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from tfs.params import SERVO_GAINS, ServoGains
+
+from . import exact_linear as X
+from .obligations import Certificate, Obligation, Verdict, tool_versions
+from .tape import replay
+
+__all__ = ["PieceSystem", "hold_interval", "model_piece_systems", "decide_blocked", "decide_servo",
+           "decide_computed_torque", "piece_certificates", "verify_model_pieces", "fit_piece_proved",
+           "structure_obligation", "HOLD_MARGIN_REL", "HOLD_MARGIN_RAD", "CASES"]
+
+HOLD_MARGIN_REL = 0.1
+"""The hold interval of a DOF is the range its plan covers, widened by this fraction of it on each side (the fit
+check's ``range_margin_rel``: how far a plan may leave its recording) ..."""
+HOLD_MARGIN_RAD = 1e-3
+"""... and by this much more [rad] (a DOF that hardly moves still gets an interval)."""
+
+CASES = ("blocked", "servo", "computed_torque")
+
+SCAN_POINTS = 64
+"""Holds (geometric in alpha) scanned for an unstable one when no hold-free certificate is found."""
+
+
+@dataclass(frozen=True)
+class PieceSystem:
+    """The system one fitted piece runs, in the piece's displacement coordinates (theta = theta_switch + w.x).
+
+    Attributes: ``weights``, ``tau`` (N,) [-], [1/s]; ``G`` [rad] (goal - theta at the switch); ``gamma`` [-],
+    ``eps`` [rad^2], ``beta``, ``mu`` [1/s]; ``theta_switch_rad``: the plan's angle at the switch (absolute);
+    ``hold_rad``: (lo, hi), the absolute angles the robot may be blocked at.
+    """
+
+    weights: np.ndarray
+    tau: np.ndarray
+    G: float
+    gamma: float
+    eps: float
+    beta: float
+    mu: float
+    theta_switch_rad: float
+    hold_rad: tuple
+
+    @classmethod
+    def from_params(cls, weights, params, *, G: float, theta_switch_rad: float, hold_rad) -> "PieceSystem":
+        return cls(weights=np.asarray(weights, dtype=float), tau=np.asarray(params.tau, dtype=float), G=float(G),
+                   gamma=params.gamma, eps=params.eps, beta=params.beta, mu=params.mu,
+                   theta_switch_rad=float(theta_switch_rad), hold_rad=(float(hold_rad[0]), float(hold_rad[1])))
+
+
+# ------------------------------------------------------------------------------------------ the graph's structure
+@functools.lru_cache(maxsize=8)
+def _structure(n: int) -> tuple[bool, dict]:
+    """Check on the CasADi tape, symbolically in every parameter and in the hold, that the Jacobians at the
+    equilibria are the structured matrices the exact decisions use (module docstring).
+
+    The blocked Jacobian is replayed at x_i = c, theta_R = h with c and h free: each entry must equal the
+    structured one plus ``tau_i (2 c / (G^2 + eps)) b(c, h)`` on the diagonal of d v'/d x, b the bracket of eq. (1),
+    and b(c(h), h) = 0 at c(h) = (beta G + mu h)/(beta + mu sum w)."""
+    from .tier2 import _jac_functions
+
+    Jb, Js = _jac_functions(n)
+    c, h, G, gam, eps, beta, mu, kp, kd = sp.symbols("c h G gamma eps beta mu Kp Kd", real=True)
+    w = sp.symbols(f"w0:{n}", real=True)
+    tau = sp.symbols(f"tau0:{n}", positive=True)
+    s_w = sum(w)
+    den = G**2 + eps
+    bracket = beta * (G - c) + mu * (h - s_w * c)
+    c_h = (beta * G + mu * h) / (beta + mu * s_w)
+    if sp.cancel(bracket.subs(c, c_h)) != 0:
+        return False, {"failed": "c(h) is not the blocked equilibrium"}
+    (Jbq,) = replay(Jb, [[c] * n, [0] * n, h, list(w), G, list(tau), gam, eps, beta, mu])
+    (Jsq,) = replay(Js, [[G] * n, [0] * n, s_w * G, 0, list(w), G, list(tau), gam, eps, beta, mu, kp, kd])
+
+    def want_blocked(i, j, x, b):
+        a = gam + x**2 / den
+        if i < n:
+            return sp.Integer(1 if j == n + i else 0)
+        k = i - n
+        if j < n:
+            return -tau[k] * a * (beta * (1 if j == k else 0) + mu * w[j]) + (
+                tau[k] * 2 * x / den * b if j == k else 0)
+        return -tau[k] * a * (1 if j == n + k else 0)
+
+    def want_servo(i, j):
+        if i < 2 * n:
+            if j == 2 * n:
+                return tau[i - n] * (gam + G**2 / den) * mu if i >= n else sp.Integer(0)
+            if j == 2 * n + 1:
+                return sp.Integer(0)
+            return want_blocked(i, j, G, 0)
+        if i == 2 * n:
+            return sp.Integer(1 if j == 2 * n + 1 else 0)
+        return kp * w[j] if j < n else {2 * n: -kp, 2 * n + 1: -kd}.get(j, sp.Integer(0))
+
+    bad = []
+    for J, spat, size, want in ((Jbq, Jb.sparsity_out(0), 2 * n, lambda i, j: want_blocked(i, j, c, bracket)),
+                                (Jsq, Js.sparsity_out(0), 2 * n + 2, want_servo)):
+        M = {}
+        for val, i, j in zip(J, spat.row(), spat.get_col()):
+            M[(i, j)] = val
+        for i in range(size):
+            for j in range(size):
+                diff = sp.expand((M.get((i, j), 0) - want(i, j)) * den)
+                if diff != 0 and sp.cancel(sp.together(diff)) != 0:
+                    bad.append((size, i, j))
+    if bad:
+        return False, {"failed": f"{len(bad)} Jacobian entries differ from the structured form, e.g. {bad[:3]}"}
+    return True, {"n_primitives": n, "checked": "blocked Jacobian at x = c(h) for all h; servo Jacobian at x = G",
+                  "alpha": "gamma + c^2/(G^2 + eps)"}
+
+
+def structure_obligation(n: int) -> Obligation:
+    """'The linearisations the piece verdicts use are those of the graph' for N = n (expected PROVED)."""
+    def decide():
+        ok, ev = _structure(n)
+        return (Verdict.PROVED if ok else Verdict.REFUTED), ev, (None if ok else ev)
+
+    return Obligation.make(
+        id=f"T2.linearisation_structure[N={n}]",
+        statement=(f"with N = {n}, the Jacobian of the CasADi graph at the blocked equilibrium is "
+                   "[[0, I], [-alpha T K, -alpha T]] with alpha = gamma + c^2/(G^2+eps) for every hold, and at the "
+                   "servo equilibrium the structured PD-servo matrix"),
+        assumptions=("symbolic in w, tau, G, gamma, eps, beta, mu, the hold, Kp, Kd",),
+        parameter_range="all parameters (symbolic)",
+        method="exact: the Jacobian graph's tape replayed into sympy, entries compared by cancel",
+        decide=decide,
+    )
+
+
+# ------------------------------------------------------------------------------------------ the three cases
+def _alpha_of_hold(sys: PieceSystem, h):
+    """alpha = gamma + c^2/(G^2 + eps), c = (beta G + mu h)/(beta + mu sum w), exact; h in piece coordinates."""
+    beta, mu, G = X.exact(sys.beta), X.exact(sys.mu), X.exact(sys.G)
+    s = sum(X.exact(x) for x in sys.weights)
+    c = (beta * G + mu * h) / (beta + mu * s)
+    return X.exact(sys.gamma) + c * c / (G * G + X.exact(sys.eps))
+
+
+def _alpha_range(sys: PieceSystem):
+    """Exact (alpha_lo, alpha_hi) over the hold interval, and the exact holds (piece coordinates)."""
+    th = X.exact(sys.theta_switch_rad)
+    h_lo, h_hi = X.exact(sys.hold_rad[0]) - th, X.exact(sys.hold_rad[1]) - th
+    beta, mu, G = X.exact(sys.beta), X.exact(sys.mu), X.exact(sys.G)
+    s = sum(X.exact(x) for x in sys.weights)
+    c_lo, c_hi = ((beta * G + mu * h) / (beta + mu * s) for h in (h_lo, h_hi))
+    c2_min = 0 if min(c_lo, c_hi) <= 0 <= max(c_lo, c_hi) else min(c_lo * c_lo, c_hi * c_hi)
+    d = G * G + X.exact(sys.eps)
+    gam = X.exact(sys.gamma)
+    return gam + c2_min / d, gam + max(c_lo * c_lo, c_hi * c_hi) / d, (h_lo, h_hi)
+
+
+def _A(alpha: float, sys: PieceSystem) -> np.ndarray:
+    n = sys.weights.size
+    T = np.diag(sys.tau)
+    K = sys.beta * np.eye(n) + sys.mu * np.outer(np.ones(n), sys.weights)
+    return np.block([[np.zeros((n, n)), np.eye(n)], [-alpha * T @ K, -alpha * T]])
+
+
+def _hold_for_alpha(sys: PieceSystem, alpha: float, h_lo: float, h_hi: float) -> float | None:
+    """A hold (piece coordinates, float) inside [h_lo, h_hi] whose alpha is ``alpha`` (to round-off)."""
+    s = float(np.sum(sys.weights))
+    c_abs = math.sqrt(max(alpha - sys.gamma, 0.0) * (sys.G**2 + sys.eps))
+    for c in (c_abs, -c_abs):
+        h = (c * (sys.beta + sys.mu * s) - sys.beta * sys.G) / sys.mu
+        if h_lo <= h <= h_hi:
+            return h
+    return None
+
+
+def decide_blocked(sys: PieceSystem):
+    """(verdict, evidence, witness) for the blocked robot over ``sys.hold_rad`` (module docstring)."""
+    if sys.beta + sys.mu * float(np.sum(sys.weights)) <= 0:
+        return Verdict.OPEN, {"reason": "beta + mu sum w <= 0: no unique blocked equilibrium"}, None
+    a_lo, a_hi, (h_lo, h_hi) = _alpha_range(sys)
+    ev = {"alpha_range": [float(a_lo), float(a_hi)], "hold_rad": list(sys.hold_rad),
+          "theta_switch_rad": sys.theta_switch_rad, "G": sys.G}
+    u = X.search_hold_free_u(sys.weights, sys.tau, sys.beta, sys.mu)
+    if u is not None:
+        Q = X.hold_free_Q(u, sys.weights, sys.tau, sys.beta, sys.mu)
+        ok, cev = X.check_hold_free(Q, sys.weights, sys.tau, sys.beta, sys.mu)
+        if ok:
+            return Verdict.PROVED, {**ev, "certificate": "hold-free Lyapunov (every hold, every alpha > 0)",
+                                    "u": [float(x) for x in u], **cev}, None
+        ev["hold_free_check"] = cev
+    # no certificate: look for an unstable hold of the interval, decided exactly
+    alphas = np.geomspace(float(a_lo), float(a_hi), SCAN_POINTS) if a_hi > a_lo else np.array([float(a_lo)])
+    re = np.array([np.linalg.eigvals(_A(a, sys)).real.max() for a in alphas])
+    order = np.argsort(-re)
+    for k in order[:4]:
+        if re[k] <= 0:
+            break
+        h = _hold_for_alpha(sys, float(alphas[k]), float(h_lo), float(h_hi))
+        if h is None:
+            continue
+        alpha = _alpha_of_hold(sys, X.exact(h))
+        n_rhp = X.routh_rhp_count(X.blocked_charpoly(alpha, sys.weights, sys.tau, sys.beta, sys.mu))
+        if n_rhp:
+            hold = float(X.exact(sys.theta_switch_rad) + X.exact(h))
+            return Verdict.REFUTED, {**ev, "rhp_roots": n_rhp}, {
+                "hold_rad": hold, "hold_piece_coordinates_rad": h, "alpha": float(alpha), "rhp_roots_exact": n_rhp,
+                "max_re_lambda_float": float(re[k])}
+    return Verdict.OPEN, {**ev, "reason": ("no hold-free Lyapunov certificate found, and no hold of the interval "
+                                          f"with an unstable linearisation among {alphas.size} scanned"),
+                          "max_re_lambda_scanned": float(re.max())}, None
+
+
+def _alpha_at_goal(sys: PieceSystem):
+    G = X.exact(sys.G)
+    return X.exact(sys.gamma) + G * G / (G * G + X.exact(sys.eps))
+
+
+def decide_servo(sys: PieceSystem, gains: ServoGains = SERVO_GAINS):
+    """(verdict, evidence, witness) for the PD-servoed joint (module docstring): an exactly checked Lyapunov matrix,
+    else Routh's count on the exact characteristic polynomial."""
+    alpha = _alpha_at_goal(sys)
+    ev = {"Kp": gains.kp_per_s2, "Kd": gains.kd_per_s, "G": sys.G}
+    args = (sys.weights, sys.tau, sys.beta, sys.mu, gains.kp_per_s2, gains.kd_per_s)
+    if X.servo_lyapunov_hurwitz(alpha, *args):
+        return Verdict.PROVED, {**ev, "certificate": "P > 0 and -(J^T P + P J) > 0, exact"}, None
+    cp = X.servo_charpoly(alpha, *args)
+    n_rhp = X.routh_rhp_count(cp)
+    ev["degree"] = len(cp) - 1
+    if n_rhp == 0:
+        return Verdict.PROVED, {**ev, "routh": "no sign change: Hurwitz"}, None
+    if n_rhp is None:
+        return Verdict.OPEN, {**ev, "reason": "degenerate Routh array (a zero in its first column)"}, None
+    return Verdict.REFUTED, {**ev, "rhp_roots": n_rhp}, {"rhp_roots_exact": n_rhp, "Kp": gains.kp_per_s2,
+                                                         "Kd": gains.kd_per_s}
+
+
+def decide_computed_torque(sys: PieceSystem, gains: ServoGains = SERVO_GAINS):
+    """(verdict, evidence, witness) for the computed-torque loop (module docstring: block triangular)."""
+    d = [X.exact(t) * _alpha_at_goal(sys) for t in sys.tau]
+    beta = X.exact(sys.beta)
+    kp, kd = X.exact(gains.kp_per_s2), X.exact(gains.kd_per_s)
+    quads = [[kp, kd, 1]] + [[beta * di, di, 1] for di in d]
+    counts = [X.routh_rhp_count(q) for q in quads]
+    ev = {"Kp": gains.kp_per_s2, "Kd": gains.kd_per_s,
+          "factors": "s^2 + Kd s + Kp and s^2 + d_i s + beta d_i, d_i = tau_i a(G)"}
+    if all(c == 0 for c in counts):
+        return Verdict.PROVED, ev, None
+    return Verdict.REFUTED, {**ev, "rhp_roots": counts}, {"rhp_roots_exact": counts}
+
+
+_DECIDE = {"blocked": decide_blocked, "servo": decide_servo, "computed_torque": decide_computed_torque}
+
+_STATEMENTS = {
+    "blocked": "locally asymptotically stable with the robot blocked at every angle of [{lo:.6g}, {hi:.6g}] rad",
+    "servo": "locally asymptotically stable in feedback with a PD servo, Kp = {kp:g} 1/s^2, Kd = {kd:g} 1/s",
+    "computed_torque": "locally asymptotically stable under computed torque, Kp = {kp:g} 1/s^2, Kd = {kd:g} 1/s",
+}
+
+
+def piece_certificates(sys: PieceSystem, where: str, *, gains: ServoGains = SERVO_GAINS) -> list[Certificate]:
+    """The three exact verdicts of one piece as certificates with ids ``{where}.{case}``; a decider's failure is
+    OPEN with the error (never PROVED)."""
+    out = []
+    versions = tool_versions()
+    for case in CASES:
+        t0 = time.perf_counter()
+        try:
+            verdict, ev, witness = (_DECIDE[case](sys) if case == "blocked" else _DECIDE[case](sys, gains))
+        except Exception as exc:  # noqa: BLE001 - a tool failure is OPEN, with the reason
+            verdict, ev, witness = Verdict.OPEN, {"error": f"{type(exc).__name__}: {exc}"}, None
+        stmt = _STATEMENTS[case].format(lo=sys.hold_rad[0], hi=sys.hold_rad[1], kp=gains.kp_per_s2,
+                                        kd=gains.kd_per_s)
+        out.append(Certificate(
+            obligation_id=f"{where}.{case}", verdict=verdict, evidence=ev, witness=witness,
+            method="exact: rational characteristic polynomial and Routh's count, or an exactly checked Lyapunov "
+                   "certificate, on the graph's linearisation (T2.linearisation_structure)",
+            assumptions=("linearisation at the equilibrium (local)", "G, eps, tau bank and weights as replayed"),
+            tool_versions=versions, wall_time_s=time.perf_counter() - t0, expected=Verdict.PROVED, statement=stmt))
+    return out
+
+
+# ------------------------------------------------------------------------------------------ models
+def hold_interval(plan_rad, goals_rad) -> tuple[float, float]:
+    """The absolute angles [rad] a DOF may be blocked at: the range of its plan and its goals, widened by
+    :data:`HOLD_MARGIN_REL` of it and :data:`HOLD_MARGIN_RAD` on each side."""
+    vals = np.concatenate([np.asarray(plan_rad, dtype=float).ravel(), np.asarray(goals_rad, dtype=float).ravel()])
+    lo, hi = float(vals.min()), float(vals.max())
+    m = HOLD_MARGIN_REL * (hi - lo) + HOLD_MARGIN_RAD
+    return lo - m, hi + m
+
+
+def model_piece_systems(model):
+    """Every piece of a :class:`tfs.model.MovementModel` as the system it runs.
+
+    Yields ``(segment_index, dof_name, piece_index, PieceSystem)``; G is the goal minus the plan's theta at the
+    switch, from the unperturbed replay at the model's rate (:func:`tfs.driver.run_chain`, as the replay runs it).
+    """
+    from tfs.driver import ChainPiece, run_chain
+
+    n_steps = int(round(model.duration_s * model.rate_hz))
+    for d, name in enumerate(model.joint_names):
+        pieces = [(k, j, p) for k, s in enumerate(model.segments) for j, p in enumerate(s.pieces[d])]
+        run = run_chain([ChainPiece(t_start_s=p.t_start_s, goal=p.goal, weights=p.weights, params=p.params)
+                         for _, _, p in pieces],
+                        theta0=float(model.start[d]), v0=float(model.start_velocity[d]), rate_hz=model.rate_hz,
+                        n_steps=n_steps, t0_s=0.0)
+        hold = hold_interval(run.theta, [p.goal for _, _, p in pieces] + [float(model.start[d])])
+        for k, j, p in pieces:
+            i = int(round(p.t_start_s * model.rate_hz))
+            theta_switch = float(run.theta[i]) if i > 0 else float(model.start[d])
+            yield k, name, j, PieceSystem.from_params(p.weights, p.params, G=p.goal - theta_switch,
+                                                      theta_switch_rad=theta_switch, hold_rad=hold)
+
+
+def verify_model_pieces(model, *, gains: ServoGains = SERVO_GAINS) -> list[Certificate]:
+    """Exact verdicts for every piece of ``model`` (three cases each), preceded by the structure lemma for its N."""
+    out = [structure_obligation(model.params.n_primitives).check()]
+    for k, name, j, sys in model_piece_systems(model):
+        out += piece_certificates(sys, f"piece[segment {k}, {name}, {j}]", gains=gains)
+    return out
+
+
+def _servo_matrix(sys: PieceSystem, gains: ServoGains) -> np.ndarray:
+    a = sys.gamma + sys.G**2 / (sys.G**2 + sys.eps)
+    return X.servo_matrix_float(a, sys.weights, sys.tau, sys.beta, sys.mu, gains.kp_per_s2, gains.kd_per_s)
+
+
+PREFILTER_ALPHAS = (1e-3, 1e-1, 1e1, 1e3)
+"""alpha values at which the fit's safeguard first looks at float eigenvalues: a piece unstable at one of them has
+no hold-free certificate (it would be Hurwitz for every alpha > 0), so the exact steps are skipped."""
+
+
+def fit_piece_proved(w, G: float, params, *, gains: ServoGains = SERVO_GAINS) -> bool:
+    """The fit's safeguard: True when the piece with weights ``w``, goal displacement G [rad] and ``params`` is
+    PROVED in all three cases. The blocked case needs the hold-free certificate (every hold angle), so it does not
+    depend on where the piece starts; exact, as in ``tfs verify`` (float eigenvalues only rule pieces out early)."""
+    sys = PieceSystem.from_params(w, params, G=G, theta_switch_rad=0.0, hold_rad=(0.0, 0.0))
+    if sys.beta + sys.mu * float(np.sum(sys.weights)) <= 0:
+        return False
+    for J in [_A(sys.gamma * a, sys) for a in PREFILTER_ALPHAS] + [_servo_matrix(sys, gains)]:
+        if np.linalg.eigvals(J).real.max() >= 0:
+            return False
+    u = X.search_hold_free_u(sys.weights, sys.tau, sys.beta, sys.mu)
+    if u is None:
+        return False
+    if not X.check_hold_free(X.hold_free_Q(u, sys.weights, sys.tau, sys.beta, sys.mu), sys.weights, sys.tau,
+                             sys.beta, sys.mu)[0]:
+        return False
+    return decide_servo(sys, gains)[0] is Verdict.PROVED and decide_computed_torque(sys, gains)[0] is Verdict.PROVED
