@@ -26,7 +26,7 @@ from pathlib import Path
 
 from . import certificates as C
 from .tier0 import exact_param
-from .tier1 import KD_DEFAULT, KP_DEFAULT, graph_field
+from .tier1 import KD_DEFAULT, KP_DEFAULT, certified_text, graph_field
 
 __all__ = ["search_certificate", "ANSATZ", "main"]
 
@@ -212,19 +212,6 @@ def search_certificate(system: str, params, *, tau_range, kp=KP_DEFAULT, kd=KD_D
     return cert
 
 
-def _describe(system: str, tau_range, kp, kd) -> tuple[str, str]:
-    lo, hi = tau_range
-    taus = f"tau = {lo}" if lo == hi else f"all tau in [{lo}, {hi}]"
-    if system == "primitive":
-        return ("one primitive (theta_R = theta) is globally asymptotically stable at (G, 0) for all real G and "
-                f"{taus}: V >= eps1|z|^2, V' <= -eps2|z|^2/r", f"{taus}; all real G; gamma, eps, beta of the file")
-    if system == "computed_torque":
-        return (f"one primitive in cascade with the computed-torque error e'' = -{kd} e' - {kp} e, theta_R = "
-                f"theta + e: GAS at (G, 0, 0, 0) for all real G, {taus}", f"{taus}; all real G; Kp = {kp}, Kd = {kd}")
-    return (f"one primitive in feedback with a PD-servoed joint q'' = {kp}(theta - q) - {kd} q', theta_R = q: "
-            f"GAS at (G, 0, G, 0) for all real G, {taus}", f"{taus}; all real G; Kp = {kp}, Kd = {kd}")
-
-
 def main(argv=None) -> int:
     from tfs.params import PAPER, TFSParams
 
@@ -244,8 +231,9 @@ def main(argv=None) -> int:
     for system, name, tr in jobs:
         t0 = time.perf_counter()
         cert = search_certificate(system, params, tau_range=tr)
-        claim, rng = _describe(system, (cert["tau_range"][0], cert["tau_range"][1]), 400, 40)
-        cert = {"claim": claim, "range": rng, "tau_must_cover_params": system == "primitive", **cert}
+        claim, rng = certified_text(cert)  # generated from the content, as the checker regenerates it
+        lo, hi = cert["tau_range"]
+        cert = {"claim": claim, "range": rng, "tau_must_cover_params": Fraction(lo) != Fraction(hi), **cert}
         (args.out / f"{name}.json").write_text(json.dumps(cert, indent=1))
         print(f"{name}: ok in {time.perf_counter() - t0:.2f} s")
     return 0

@@ -35,7 +35,7 @@ from .obligations import Obligation, Verdict
 from .tape import poly_coeffs, replay
 from .tier0 import exact_param
 
-__all__ = ["SYSTEMS", "graph_field", "tier1_obligations", "CERTIFICATE_FILES"]
+__all__ = ["SYSTEMS", "graph_field", "tier1_obligations", "CERTIFICATE_FILES", "certified_text"]
 
 KP_DEFAULT, KD_DEFAULT = 400.0, 40.0
 
@@ -115,6 +115,40 @@ CERTIFICATE_FILES = {
 }
 
 
+_SYSTEM_TEXT = {
+    "primitive": "one primitive (theta_R = theta) is globally asymptotically stable at (G, 0)",
+    "computed_torque": "one primitive in cascade with the computed-torque error e'' = -{Kd} e' - {Kp} e, "
+                       "theta_R = theta + e, is globally asymptotically stable at (G, 0, 0, 0)",
+    "pd_servo": "one primitive in feedback with a PD-servoed joint q'' = {Kp} (theta - q) - {Kd} q', theta_R = q, "
+                "is globally asymptotically stable at (G, 0, G, 0)",
+}
+
+
+def certified_text(cert: dict) -> tuple[str, str]:
+    """(claim, range) of a stored certificate, generated from what the checker checks: the system, its
+    parameters and gains, the tau range, the free variables and the margins. A file whose own ``claim`` or
+    ``range`` differs is not used (:func:`_decide_stored`)."""
+    gains = {k: str(Fraction(v)) for k, v in cert.get("gains", {}).items()}
+    lo, hi = (str(Fraction(t)) for t in cert["tau_range"])
+    taus = f"tau = {lo}" if lo == hi else f"every tau in [{lo}, {hi}]"
+    free = [v for v in cert["variables"] if v not in cert["state"]]
+    goal = f"G = {Fraction(cert['G_value'])}" if cert.get("G_value") is not None else (
+        "every real G" if "G" in free else "no free parameter")
+    pars = ", ".join(f"{k} = {Fraction(v)}" for k, v in sorted(cert["params"].items()))
+    gain_text = "".join(f", {k} = {v}" for k, v in sorted(gains.items()))
+    m = cert["margins"]
+    claim = (_SYSTEM_TEXT[cert["system"]].format(**gains) + f" for {goal} and {taus}: V >= {Fraction(m['eps1'])} |z|^2, "
+             f"V' <= -{Fraction(m['eps2'])} |z|^2 / r")
+    return claim, f"{taus}; {goal}; {pars}{gain_text}"
+
+
+def _tau_interval(cert: dict) -> bool:
+    """True when the certificate covers a tau interval (so a parameter set's whole bank must lie inside), False
+    when it is for one tau (one primitive of the bank): read from its tau_range, never from a flag."""
+    lo, hi = (Fraction(t) for t in cert["tau_range"])
+    return lo != hi
+
+
 def _params_match(cert: dict, params: TFSParams) -> tuple[bool, str]:
     want = cert["params"]
     have = {k: str(exact_param(getattr(params, k))) for k in ("gamma", "eps", "beta", "mu")}
@@ -123,12 +157,28 @@ def _params_match(cert: dict, params: TFSParams) -> tuple[bool, str]:
             return False, f"{k} = {have[k]} but the certificate is for {k} = {want[k]}"
     lo, hi = (Fraction(t) for t in cert["tau_range"])
     t_lo, t_hi = Fraction(str(exact_param(params.tau_min))), Fraction(str(exact_param(params.tau_max)))
-    if cert.get("tau_must_cover_params", True):
+    if _tau_interval(cert):
         if not (lo <= t_lo and t_hi <= hi):
             return False, f"tau range [{t_lo}, {t_hi}] is not inside the certified [{lo}, {hi}]"
     elif lo not in (t_lo, t_hi):
         return False, f"the certificate is for the primitive with tau = {lo}, not tau_min = {t_lo} or tau_max = {t_hi}"
     return True, ""
+
+
+def _bound_to_content(cert: dict, fld: dict) -> str:
+    """Why a certificate file's descriptive fields do not match what is checked ('' when they do): its claim and
+    range text, its tau flag and its rescaling must be the ones its content and the graph give."""
+    claim, prange = certified_text(cert)
+    if cert.get("claim") != claim:
+        return f"its claim {cert.get('claim')!r} is not what it certifies ({claim!r})"
+    if cert.get("range") != prange:
+        return f"its range {cert.get('range')!r} is not what it certifies ({prange!r})"
+    if cert.get("tau_must_cover_params") is not _tau_interval(cert):
+        return (f"its tau_must_cover_params = {cert.get('tau_must_cover_params')!r} contradicts its tau_range "
+                f"{cert['tau_range']}")
+    if C.poly_from_json(cert["rescaling"], len(cert["variables"])) != fld["rescaling"]:
+        return "its rescaling differs from the graph's (G^2 + eps)/eps"
+    return ""
 
 
 def _decide_stored(name: str, params: TFSParams):
@@ -143,11 +193,15 @@ def _decide_stored(name: str, params: TFSParams):
                       G_value=cert.get("G_value"))
     if fld["variables"] != cert["variables"]:
         return Verdict.OPEN, {"reason": "certificate variables differ from the system's"}, None
+    unbound = _bound_to_content(cert, fld)
+    if unbound:
+        return Verdict.OPEN, {"reason": f"certificate not used: {unbound}", "certificate": name}, None
     try:
         ev = C.check_certificate(cert, field=fld["field"])
     except C.CertificateError as exc:
         return Verdict.OPEN, {"reason": f"certificate rejected: {exc}", "certificate": name}, None
-    return Verdict.PROVED, {"certificate": f"proofs/certificates/{name}.json", "claim": cert["claim"],
+    claim, prange = certified_text(cert)
+    return Verdict.PROVED, {"certificate": f"proofs/certificates/{name}.json", "claim": claim, "range": prange,
                             "field": "recomputed from the CasADi graph, equal to the stored field", **ev}, None
 
 
@@ -158,7 +212,7 @@ def tier1_obligations(params: TFSParams = PAPER) -> list[Obligation]:
         expected = Verdict.PROVED
         try:
             cert = C.load(name)
-            statement, prange = cert["claim"], cert["range"]
+            statement, prange = certified_text(cert)
             if not _params_match(cert, params)[0]:
                 expected = None  # outside the certified range: OPEN is the honest answer, not a failure
         except (OSError, KeyError, ValueError):

@@ -32,7 +32,7 @@ from .tape import replay
 from .tier0 import exact_param
 from .tier1 import KD_DEFAULT, KP_DEFAULT, _robot_function
 
-__all__ = ["verify_model", "model_pieces", "weights_locally_stable", "verify_model_weights", "mixture_jacobians", "signed_weight_obligation", "SUM_W_RTOL",
+__all__ = ["verify_model", "weights_locally_stable", "verify_model_weights", "mixture_jacobians", "signed_weight_obligation", "SUM_W_RTOL",
            "COUNTEREXAMPLE"]
 
 SUM_W_RTOL = 1e-9  # sum w = 1 "to round-off": relative to sum |w| (a fit's KKT solution meets it to ~1e-12)
@@ -251,28 +251,46 @@ def signed_weight_obligation(params: TFSParams = PAPER, *, kp=KP_DEFAULT, kd=KD_
     )
 
 
-def model_pieces(model):
-    """Every (segment, DOF, piece) mixture of a fitted :class:`tfs.model.MovementModel`.
+def verify_model(model, *, gains=None, tier1=None) -> list[Certificate]:
+    """Exact verdicts for every piece of a fitted :class:`tfs.model.MovementModel` (:mod:`proofs.pieces`: blocked
+    at every hold, PD servo, computed torque, with the gains ``gains``, default :data:`tfs.params.SERVO_GAINS`),
+    and per piece its unperturbed case covered or not by the tier-1 primitive certificate through the checked
+    scaling transfer (:mod:`proofs.coverage`). ``tier1``: the tier-1 certificates already checked (id -> cert);
+    default: check them here. Ids ``piece[segment k, DOF, j].case``."""
+    from tfs.params import SERVO_GAINS
 
-    Yields ``(segment_index, dof_name, piece_index, piece, G)`` with G the piece's goal displacement [rad]: its
-    goal minus the angle it starts from (the previous piece's goal, or the model's start posture).
-    """
-    for d, name in enumerate(model.joint_names):
-        previous_goal = float(model.start[d])
-        for k, seg in enumerate(model.segments):
+    from .coverage import PRIMITIVE_CERTIFICATE, primitive_cover, scaling_obligation
+    from .pieces import model_piece_systems, piece_certificates, structure_obligation
+    from .tier1 import CERTIFICATE_FILES, tier1_obligations
+    from . import certificates as C
+
+    gains = SERVO_GAINS if gains is None else gains
+    if tier1 is None:
+        tier1 = {c.obligation_id: c for c in (ob.check() for ob in tier1_obligations(model.params))}
+    scaling = scaling_obligation().check()
+    out = [structure_obligation(model.params.n_primitives).check(), scaling]
+    primitive = tier1.get(PRIMITIVE_CERTIFICATE)
+    cert_file = C.load(CERTIFICATE_FILES[PRIMITIVE_CERTIFICATE])
+    params_of = {}
+    for k, seg in enumerate(model.segments):
+        for d, name in enumerate(model.joint_names):
             for j, piece in enumerate(seg.pieces[d]):
-                yield k, name, j, piece, float(piece.goal) - previous_goal
-                previous_goal = float(piece.goal)
-
-
-def verify_model(model, *, kp=KP_DEFAULT, kd=KD_DEFAULT) -> list[Certificate]:
-    """Tier 2 for a fitted movement model: :func:`verify_model_weights` on every piece, with the piece's own
-    parameters (time-scaled bank, eps scaled with G^2); ids ``T2.weights[segment k, DOF, piece j]``."""
-    from dataclasses import replace
-
-    out = []
-    for k, name, j, piece, G in model_pieces(model):
-        (cert,) = verify_model_weights(np.asarray(piece.weights, dtype=float)[None, None, :], np.array([[G]]),
-                                       piece.params, kp=kp, kd=kd)
-        out.append(replace(cert, obligation_id=f"T2.weights[segment {k}, {name}, piece {j}]"))
+                params_of[(k, name, j)] = piece.params
+    versions = tool_versions()
+    for k, name, j, system in model_piece_systems(model):
+        where = f"piece[segment {k}, {name}, {j}]"
+        out += piece_certificates(system, where, gains=gains)
+        t0 = time.perf_counter()
+        if primitive is None or primitive.verdict != Verdict.PROVED or scaling.verdict != Verdict.PROVED:
+            verdict, why = Verdict.OPEN, f"{PRIMITIVE_CERTIFICATE} or the scaling transfer is not PROVED"
+        else:
+            ok, why = primitive_cover(params_of[(k, name, j)], cert_file)
+            verdict = Verdict.PROVED if ok else Verdict.OPEN
+        out.append(Certificate(
+            obligation_id=f"{where}.unperturbed", verdict=verdict,
+            method=f"{PRIMITIVE_CERTIFICATE} transferred by T2.scaling_transfer",
+            evidence={"certificate": PRIMITIVE_CERTIFICATE, "transfer": why}, witness=None,
+            assumptions=("theta_R = theta: the primitives decouple",), tool_versions=versions,
+            wall_time_s=time.perf_counter() - t0, expected=Verdict.PROVED,
+            statement="every primitive of the piece, unperturbed, is globally asymptotically stable at its goal"))
     return out

@@ -83,7 +83,9 @@ class TFSParams:
         if n == 1:
             return np.array([float(self.tau_min)])
         i = np.arange(n, dtype=float)
-        return self.tau_min * (self.tau_max / self.tau_min) ** (i / (n - 1))
+        tau = self.tau_min * (self.tau_max / self.tau_min) ** (i / (n - 1))
+        tau[-1] = self.tau_max  # the power rounds it (2000.0000000000002): the bank spans exactly [tau_min, tau_max]
+        return tau
 
     def time_scaled(self, speed: float) -> "TFSParams":
         """Parameters of the same system run ``speed`` times faster (speed > 1: faster).
