@@ -284,11 +284,45 @@ def _float_basis(w, tau, beta, mu):
     return [np.array(f) for f in fams]
 
 
-def search_hold_free_u(w, tau, beta, mu, *, max_iter: int = 60) -> np.ndarray | None:
-    """A float u for which the hold-free certificate's three matrices are positive definite in floats, or None.
+def _float_margin_ok(u, fams) -> bool:
+    for fam in fams[1:]:  # Q T + T Q and Q T K (Q > 0 follows)
+        M = np.tensordot(u, fam, axes=1)
+        lam = np.linalg.eigvalsh(0.5 * (M + M.T))
+        if not lam[0] > 1e-12 * max(1.0, abs(lam[-1])):
+            return False
+    return True
 
-    u = w first (positive weights); otherwise Kelley's cutting planes on max_u min_m lambda_min(M_m(u)) / scale_m
-    with trace Q(u) = 1 (an LP per iteration, scipy's HiGHS). The exact check decides; this only proposes.
+
+LYAPUNOV_GUESS_ALPHAS = (1.0, 0.1, 10.0)
+"""alpha values whose Lyapunov matrix of A(alpha) proposes u (its v-block times alpha is Q's candidate)."""
+
+
+def _lyapunov_guess(w, tau, beta, mu, fams):
+    from scipy.linalg import solve_continuous_lyapunov
+
+    n = w.size
+    T = np.diag(tau)
+    K = beta * np.eye(n) + mu * np.outer(np.ones(n), w)
+    for a in LYAPUNOV_GUESS_ALPHAS:
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-a * T @ K, -a * T]])
+        if np.linalg.eigvals(A).real.max() >= 0:
+            continue
+        try:
+            P = solve_continuous_lyapunov(A.T, -np.eye(2 * n))
+        except (ValueError, np.linalg.LinAlgError):
+            continue
+        u = a * P[n:, n:] @ tau
+        if np.all(np.isfinite(u)) and _float_margin_ok(u, fams):
+            return u
+    return None
+
+
+def search_hold_free_u(w, tau, beta, mu, *, max_iter: int = 10) -> np.ndarray | None:
+    """A float u for which the hold-free certificate's matrices are positive definite in floats, or None.
+
+    u = w first (positive weights); then u = Q0 T 1 with Q0 = alpha x the velocity block of the Lyapunov matrix of
+    A(alpha) at a few alpha; then Kelley's cutting planes on max_u min_m lambda_min(M_m(u)) / scale_m with
+    trace Q(u) = 1 (an LP per iteration, scipy's HiGHS). The exact check decides; this only proposes.
     """
     from scipy.optimize import linprog
 
@@ -300,6 +334,9 @@ def search_hold_free_u(w, tau, beta, mu, *, max_iter: int = 60) -> np.ndarray | 
     if n < 2 or np.unique(tau).size < n:
         return None
     fams = _float_basis(w, tau, beta, mu)
+    guess = _lyapunov_guess(w, tau, beta, mu, fams)
+    if guess is not None:
+        return guess
     scales = [1.0, 2.0 * float(tau.max()), float(tau.max()) * (beta + mu * abs(float(w.sum())))]
     trace = np.array([np.trace(M) for M in fams[0]])
     cuts_A, cuts_b = [], []

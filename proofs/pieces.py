@@ -39,7 +39,7 @@ from .obligations import Certificate, Obligation, Verdict, tool_versions
 from .tape import replay
 
 __all__ = ["PieceSystem", "hold_interval", "model_piece_systems", "decide_blocked", "decide_servo",
-           "decide_computed_torque", "piece_certificates", "verify_model_pieces", "fit_piece_proved",
+           "decide_computed_torque", "piece_certificates", "verify_model_pieces", "fit_piece_proved", "fit_piece_candidate",
            "structure_obligation", "HOLD_MARGIN_REL", "HOLD_MARGIN_RAD", "CASES"]
 
 HOLD_MARGIN_REL = 0.1
@@ -357,19 +357,27 @@ PREFILTER_ALPHAS = (1e-3, 1e-1, 1e1, 1e3)
 no hold-free certificate (it would be Hurwitz for every alpha > 0), so the exact steps are skipped."""
 
 
-def fit_piece_proved(w, G: float, params, *, gains: ServoGains = SERVO_GAINS) -> bool:
-    """The fit's safeguard: True when the piece with weights ``w``, goal displacement G [rad] and ``params`` is
-    PROVED in all three cases. The blocked case needs the hold-free certificate (every hold angle), so it does not
-    depend on where the piece starts; exact, as in ``tfs verify`` (float eigenvalues only rule pieces out early)."""
+def fit_piece_candidate(w, G: float, params, *, gains: ServoGains = SERVO_GAINS) -> bool:
+    """The fit's float screening: False when float eigenvalues rule the piece out (unstable at one of
+    :data:`PREFILTER_ALPHAS` x gamma, or with the PD servo) or no hold-free certificate is found in floats; True
+    means the exact check (:func:`fit_piece_proved`) is worth making. Proves nothing itself."""
     sys = PieceSystem.from_params(w, params, G=G, theta_switch_rad=0.0, hold_rad=(0.0, 0.0))
     if sys.beta + sys.mu * float(np.sum(sys.weights)) <= 0:
         return False
     for J in [_A(sys.gamma * a, sys) for a in PREFILTER_ALPHAS] + [_servo_matrix(sys, gains)]:
         if np.linalg.eigvals(J).real.max() >= 0:
             return False
-    u = X.search_hold_free_u(sys.weights, sys.tau, sys.beta, sys.mu)
-    if u is None:
+    return X.search_hold_free_u(sys.weights, sys.tau, sys.beta, sys.mu) is not None
+
+
+def fit_piece_proved(w, G: float, params, *, gains: ServoGains = SERVO_GAINS) -> bool:
+    """The fit's safeguard: True when the piece with weights ``w``, goal displacement G [rad] and ``params`` is
+    PROVED in all three cases. The blocked case needs the hold-free certificate (every hold angle), so it does not
+    depend on where the piece starts; exact, as in ``tfs verify`` (float eigenvalues only rule pieces out early)."""
+    if not fit_piece_candidate(w, G, params, gains=gains):
         return False
+    sys = PieceSystem.from_params(w, params, G=G, theta_switch_rad=0.0, hold_rad=(0.0, 0.0))
+    u = X.search_hold_free_u(sys.weights, sys.tau, sys.beta, sys.mu)
     if not X.check_hold_free(X.hold_free_Q(u, sys.weights, sys.tau, sys.beta, sys.mu), sys.weights, sys.tau,
                              sys.beta, sys.mu)[0]:
         return False

@@ -606,8 +606,11 @@ def _replace_dof(s: Segment, d: int, dof: tuple, *, goal: float | None = None, s
 
 
 def _fit_piece(q, qd, theta0: float, v0: float, rate_hz: float, base: TFSParams, settings: FitSettings, *,
-               jump: bool = False, sensitivity: float = 0.0, rom_rad: float = 0.0):
-    """Fit one piece over samples q (L+1,) from the plan state (theta0, v0). Returns (goal, w, params, plan, v_end)."""
+               jump: bool = False, sensitivity: float = 0.0, rom_rad: float = 0.0, exact: bool = False):
+    """Fit one piece over samples q (L+1,) from the plan state (theta0, v0). Returns (goal, w, params, plan, v_end).
+
+    ``exact``: the stability safeguard decides each try exactly; otherwise by its float screening
+    (:func:`proofs.pieces.fit_piece_candidate`), and :func:`_fit_dof` checks the pieces it keeps exactly."""
     L = q.size - 1
     G = float(q[-1] - theta0)
     params = piece_params(base, G, L / rate_hz, settings, excursion=float(np.max(np.abs(q - theta0))), jump=jump,
@@ -645,9 +648,10 @@ def _fit_piece(q, qd, theta0: float, v0: float, rate_hz: float, base: TFSParams,
         ridge *= 10.0  # more weight towards the uniform mixture (sum |w| = 1) until the bound holds
         w = fit_constrained(A, b, ridge=ridge * base)
     if settings.stable_weights:
-        from proofs.pieces import fit_piece_proved
+        from proofs.pieces import fit_piece_candidate, fit_piece_proved
 
-        while not fit_piece_proved(w, G, params):
+        accept = fit_piece_proved if exact else fit_piece_candidate
+        while not accept(w, G, params):
             if ridge >= MAX_RIDGE_REL:
                 raise FitError(f"a piece of {L} samples (G = {G:.6g} rad) has no weights up to the relative ridge "
                                f"{MAX_RIDGE_REL:g} proved stable (blocked at every hold, PD servo, computed torque); "
@@ -667,6 +671,27 @@ def _chain(pieces, theta0: float, v0: float, rate_hz: float) -> np.ndarray:
 
 def _fit_dof(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings, v_start: float,
              jumps: frozenset = frozenset(), *, noise_rad: float = 0.0):
+    """:func:`_fit_dof_tries`, and the stability safeguard's exact check of every piece kept: the tries screen
+    their pieces in floats (fast); should a kept piece fail the exact check, the DOF is fitted again with every
+    try decided exactly (no piece is kept unproved)."""
+    pieces, plan = _fit_dof_tries(q, qd, cuts, rate_hz, base, settings, v_start, jumps, noise_rad=noise_rad)
+    if settings.stable_weights and not _pieces_proved(pieces, plan):
+        pieces, plan = _fit_dof_tries(q, qd, cuts, rate_hz, base, settings, v_start, jumps, noise_rad=noise_rad,
+                                      exact=True)
+        if not _pieces_proved(pieces, plan):  # pragma: no cover - every exact try was proved where it was made
+            raise FitError("a fitted piece failed the exact stability check after an exact refit")
+    return pieces, plan
+
+
+def _pieces_proved(pieces, plan) -> bool:
+    """Every piece (k0, k1, goal, w, params) proved stable exactly, at the fit's G = goal - plan[k0]."""
+    from proofs.pieces import fit_piece_proved
+
+    return all(fit_piece_proved(w, goal - float(plan[k0]), params) for k0, _, goal, w, params in pieces)
+
+
+def _fit_dof_tries(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings, v_start: float,
+                   jumps: frozenset = frozenset(), *, noise_rad: float = 0.0, exact: bool = False):
     """Sequential fit of one DOF, checked for conditioning. Returns (pieces (k0, k1, goal, w, params), plan (T,)).
 
     Conditioning: a chain of short pieces with large weights can amplify a tiny change of its start state
@@ -685,7 +710,7 @@ def _fit_dof(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings
     tried = []
     for min_split_s, c, s in tries:
         pieces, plan = _fit_dof_once(q, qd, cuts, rate_hz, base, s, v_start, min_split_s, jumps, c,
-                                     noise_rad=noise_rad)
+                                     noise_rad=noise_rad, exact=exact)
         gain = 1.0 if len(pieces) <= 1 else chain_gain(pieces, float(q[0]), v_start, rate_hz, rom)
         if gain <= settings.perturbation_gain_max and s is settings:
             return pieces, plan
@@ -752,7 +777,7 @@ def chain_gain(pieces, theta0: float, v0: float, rate_hz: float, rom_rad: float)
 
 
 def _fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, jumps=frozenset(),
-                  sensitivity: float = 0.0, *, noise_rad: float = 0.0):
+                  sensitivity: float = 0.0, *, noise_rad: float = 0.0, exact: bool = False):
     plan = np.empty_like(q)
     rom = float(q.max() - q.min())
     tol = max(settings.refine_tolerance_rel * rom, settings.refine_tolerance_abs_rad, noise_rad)
@@ -762,7 +787,7 @@ def _fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, ju
         """Pieces over samples k0..k1 from the plan state (th, thd): (pieces, plan, sse, theta_end, v_end)."""
         jump = k1 == k0 + 1 and k0 in jumps
         goal, w, params, seg, v_end = _fit_piece(q[k0:k1 + 1], qd[k0:k1 + 1], th, thd, rate_hz, base, settings,
-                                                 jump=jump, sensitivity=sensitivity, rom_rad=rom)
+                                                 jump=jump, sensitivity=sensitivity, rom_rad=rom, exact=exact)
         sse = float(np.sum((seg - q[k0:k1 + 1]) ** 2))
         single = ([(k0, k1, goal, w, params)], seg, sse, float(seg[-1]), v_end)
         if math.sqrt(sse / (k1 - k0 + 1)) > tol and k1 - k0 >= 2 * min_split:
