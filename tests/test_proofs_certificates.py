@@ -107,3 +107,33 @@ def test_sos_search_reproduces_a_certificate():
 
     cert = search_certificate("primitive", PAPER, tau_range=(15, 2000))
     C.check_certificate(cert)
+
+
+@pytest.mark.parametrize("field", ["claim", "range", "flag", "rescaling"])
+def test_descriptive_fields_must_match_what_is_checked(tmp_path, monkeypatch, field):
+    """A claim or range rewritten, a tau flag flipped, a rescaling changed: OPEN, never PROVED."""
+    name = "primitive_tau_interval"
+    cert = C.load(name)
+    if field == "claim":
+        cert["claim"] = "for ALL tau > 0 and ANY weights the mixture is globally stable"
+    elif field == "range":
+        cert["range"] = "all tau > 0; any weights"
+    elif field == "flag":
+        cert["tau_must_cover_params"] = False
+    else:
+        cert["rescaling"][1][1] = "100"
+    (tmp_path / f"{name}.json").write_text(json.dumps(cert))
+    monkeypatch.setattr(C, "CERT_DIR", tmp_path)
+    params = TFSParams(tau_max=5000.0) if field == "flag" else PAPER
+    (c,) = [ob.check() for ob in tier1_obligations(params) if ob.id == "T1.primitive_all_G_tau_interval"]
+    assert c.verdict == Verdict.OPEN
+    assert "ALL tau" not in c.statement and "any weights" not in c.statement  # the statement is generated
+
+
+def test_printed_claim_is_generated_from_the_content():
+    from proofs.tier1 import certified_text
+
+    cert = C.load("computed_torque_cascade")
+    claim, prange = certified_text(cert)
+    assert claim == cert["claim"] and prange == cert["range"]
+    assert "Kp = 400" in prange and "tau = 15" in claim

@@ -35,17 +35,22 @@ def test_cli_params_outside_range(tmp_path, capsys):
 
 
 def test_cli_verifies_a_fitted_model(tmp_path, capsys):
-    import json
-
     from tfs.datasets import bundled, load_recording
     from tfs.model import fit_model, save_model
 
     path = save_model(fit_model(load_recording(bundled())), tmp_path / "m.json")
-    assert main(["verify", str(path), "--json", "--no-tier1"]) == 0
-    certs = json.loads(capsys.readouterr().out)
-    pieces = [c for c in certs if c["obligation_id"].startswith("T2.weights[")]
-    assert len(pieces) > 10
-    assert all(c["verdict"] == "NUMERICALLY_SUPPORTED" for c in pieces)  # the fit keeps every piece stable
+    assert main(["verify", str(path), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    pieces = [c for c in out["pieces"] if c["obligation_id"].startswith("piece[")]
+    cases = {c["obligation_id"].rsplit(".", 1)[1] for c in pieces}
+    assert cases == {"blocked", "servo", "computed_torque", "unperturbed"}
+    assert len(pieces) > 40
+    assert all(c["verdict"] == "PROVED" for c in out["pieces"])  # the fit keeps only proved pieces
+    cover = {r["certificate"]: r for r in out["paper_certificate_coverage"]}
+    assert cover["T1.pd_servo_feedback"]["covers"] == 0  # Kp = 400, one primitive: it covers no fitted piece
+    assert main(["verify", str(path)]) == 0
+    text = capsys.readouterr().out
+    assert "| T1." not in text and "covers the pd_servo case of 0 of" in text  # no paper row printed as a verdict
 
 
 def test_cli_model_that_cannot_be_read_is_an_error(tmp_path, capsys):
