@@ -297,13 +297,39 @@ def piece_certificates(sys: PieceSystem, where: str, *, gains: ServoGains = SERV
             verdict, ev, witness = Verdict.OPEN, {"error": f"{type(exc).__name__}: {exc}"}, None
         stmt = _STATEMENTS[case].format(lo=sys.hold_rad[0], hi=sys.hold_rad[1], kp=gains.kp_per_s2,
                                         kd=gains.kd_per_s)
+        if case == "blocked":
+            blocked = verdict
         out.append(Certificate(
             obligation_id=f"{where}.{case}", verdict=verdict, evidence=ev, witness=witness,
             method="exact: rational characteristic polynomial and Routh's count, or an exactly checked Lyapunov "
                    "certificate, on the graph's linearisation (T2.linearisation_structure)",
             assumptions=("linearisation at the equilibrium (local)", "G, eps, tau bank and weights as replayed"),
             tool_versions=versions, wall_time_s=time.perf_counter() - t0, expected=Verdict.PROVED, statement=stmt))
+    out.append(_step_certificate(blocked, where, versions))
     return out
+
+
+def _step_certificate(blocked: Verdict, where: str, versions: dict) -> Certificate:
+    """The discrete step (:mod:`proofs.step`): the blocked piece's ROS2 step contracts its linearisation for every
+    step length when the piece is PROVED and ROS2 is A-stable; a REFUTED piece's unstable root makes short
+    steps expand (|R(h lambda)| ~ |1 + h lambda| > 1)."""
+    from .step import _a_stable
+
+    a_stable, ev = _a_stable()
+    if blocked is Verdict.PROVED and a_stable:
+        verdict = Verdict.PROVED
+    elif blocked is Verdict.REFUTED:
+        verdict = Verdict.REFUTED
+    else:
+        verdict = Verdict.OPEN
+    return Certificate(
+        obligation_id=f"{where}.step", verdict=verdict,
+        evidence={"blocked": blocked.value, "ros2_a_stable": a_stable, **ev,
+                  **({} if verdict is not Verdict.OPEN else {"reason": "the blocked case is not PROVED"})},
+        method="T2.ros2_a_stable with the blocked verdict: spectrum of R(h J) = R(h spec J)",
+        assumptions=("theta_R held over each step", "the step's linearisation is R(hJ) (proofs.step.step_identity)"),
+        tool_versions=versions, expected=Verdict.PROVED,
+        statement="every ROS2 step, of any length h > 0 (any rate), contracts the blocked piece's linearisation")
 
 
 # ------------------------------------------------------------------------------------------ models

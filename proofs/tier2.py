@@ -267,8 +267,10 @@ def verify_model(model, *, gains=None, tier1=None) -> list[Certificate]:
     gains = SERVO_GAINS if gains is None else gains
     if tier1 is None:
         tier1 = {c.obligation_id: c for c in (ob.check() for ob in tier1_obligations(model.params))}
+    from .step import stability_function_obligation
+
     scaling = scaling_obligation().check()
-    out = [structure_obligation(model.params.n_primitives).check(), scaling]
+    out = [structure_obligation(model.params.n_primitives).check(), scaling, stability_function_obligation().check()]
     primitive = tier1.get(PRIMITIVE_CERTIFICATE)
     cert_file = C.load(CERTIFICATE_FILES[PRIMITIVE_CERTIFICATE])
     params_of = {}

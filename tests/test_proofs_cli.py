@@ -43,7 +43,7 @@ def test_cli_verifies_a_fitted_model(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     pieces = [c for c in out["pieces"] if c["obligation_id"].startswith("piece[")]
     cases = {c["obligation_id"].rsplit(".", 1)[1] for c in pieces}
-    assert cases == {"blocked", "servo", "computed_torque", "unperturbed"}
+    assert cases == {"blocked", "step", "servo", "computed_torque", "unperturbed"}
     assert len(pieces) > 40
     assert all(c["verdict"] == "PROVED" for c in out["pieces"])  # the fit keeps only proved pieces
     cover = {r["certificate"]: r for r in out["paper_certificate_coverage"]}

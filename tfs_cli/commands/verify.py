@@ -35,9 +35,9 @@ def _piece_table(certs, coverage) -> str:
             continue
         where, case = c.obligation_id.rsplit(".", 1)
         rows.setdefault(where, {})[case] = c
-    cases = ("blocked", "servo", "computed_torque", "unperturbed")
-    lines = [*lemmas, "", "| piece | G [rad] | hold [rad] | blocked | PD servo | computed torque | unperturbed |",
-             "|---|---|---|---|---|---|---|"]
+    cases = ("blocked", "step", "servo", "computed_torque", "unperturbed")
+    lines = [*lemmas, "", "| piece | G [rad] | hold [rad] | blocked | ROS2 step | PD servo | computed torque | "
+             "unperturbed |", "|---|---|---|---|---|---|---|---|"]
     counts = collections.Counter()
     for where, by_case in rows.items():
         b = by_case["blocked"].evidence
