@@ -27,7 +27,7 @@ import sympy as sp
 from tfs.dynamics import primitive_function
 
 from . import certificates as C
-from .obligations import Obligation, Verdict
+from .obligations import Obligation, Verdict, lemma_obligation
 from .tape import replay
 from .tier0 import exact_param
 from .tier1 import CERTIFICATE_FILES, certified_text
@@ -52,18 +52,14 @@ def _scaling_holds() -> tuple[bool, dict]:
 
 def scaling_obligation() -> Obligation:
     """'The field is invariant under the scaling transfer' (expected PROVED)."""
-    def decide():
-        ok, ev = _scaling_holds()
-        return (Verdict.PROVED if ok else Verdict.REFUTED), ev, (None if ok else ev)
-
-    return Obligation.make(
+    return lemma_obligation(
         id="T2.scaling_transfer",
         statement=("x, v, G, theta_R, theta -> S x, S k v, S G, S theta_R, S theta with eps -> S^2 eps and tau, beta, "
                    "mu -> k tau, k beta, k mu maps eq. (1)-(2) to itself with time scaled by k"),
         assumptions=("S > 0, k > 0, every other quantity symbolic",),
         parameter_range="all parameters (symbolic)",
         method="exact: the primitive's tape replayed into sympy twice, the difference cancelled",
-        decide=decide,
+        holds=_scaling_holds,
     )
 
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any, Callable, Mapping
 
-__all__ = ["Verdict", "Certificate", "Obligation", "tool_versions", "jsonable"]
+__all__ = ["Verdict", "Certificate", "Obligation", "tool_versions", "jsonable", "lemma_obligation"]
 
 
 class Verdict(str, enum.Enum):
@@ -188,3 +188,15 @@ class Obligation:
             id=id, statement=statement, assumptions=assumptions, parameter_range=parameter_range,
             method=method, check=check, expected=expected,
         )
+
+
+def lemma_obligation(*, id: str, statement: str, assumptions, parameter_range: str, method: str,
+                     holds: Callable[[], tuple]) -> Obligation:
+    """An obligation decided by an exact check ``holds() -> (ok, evidence)``: PROVED when it holds, REFUTED with the
+    evidence as witness when it does not (expected PROVED)."""
+    def decide():
+        ok, ev = holds()
+        return (Verdict.PROVED if ok else Verdict.REFUTED), ev, (None if ok else ev)
+
+    return Obligation.make(id=id, statement=statement, assumptions=assumptions, parameter_range=parameter_range,
+                           method=method, decide=decide)

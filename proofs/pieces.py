@@ -35,7 +35,7 @@ import sympy as sp
 from tfs.params import SERVO_GAINS, ServoGains
 
 from . import exact_linear as X
-from .obligations import Certificate, Obligation, Verdict, tool_versions
+from .obligations import Certificate, Obligation, Verdict, lemma_obligation, tool_versions
 from .tape import replay
 
 __all__ = ["PieceSystem", "hold_interval", "model_piece_systems", "decide_blocked", "decide_servo",
@@ -144,11 +144,7 @@ def _structure(n: int) -> tuple[bool, dict]:
 
 def structure_obligation(n: int) -> Obligation:
     """'The linearisations the piece verdicts use are those of the graph' for N = n (expected PROVED)."""
-    def decide():
-        ok, ev = _structure(n)
-        return (Verdict.PROVED if ok else Verdict.REFUTED), ev, (None if ok else ev)
-
-    return Obligation.make(
+    return lemma_obligation(
         id=f"T2.linearisation_structure[N={n}]",
         statement=(f"with N = {n}, the Jacobian of the CasADi graph at the blocked equilibrium is "
                    "[[0, I], [-alpha T K, -alpha T]] with alpha = gamma + c^2/(G^2+eps) for every hold, and at the "
@@ -156,7 +152,7 @@ def structure_obligation(n: int) -> Obligation:
         assumptions=("symbolic in w, tau, G, gamma, eps, beta, mu, the hold, Kp, Kd",),
         parameter_range="all parameters (symbolic)",
         method="exact: the Jacobian graph's tape replayed into sympy, entries compared by cancel",
-        decide=decide,
+        holds=functools.partial(_structure, n),
     )
 
 

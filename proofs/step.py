@@ -26,7 +26,7 @@ import sympy as sp
 
 from tfs.stepper import GAMMA_ROS2, ros2_step_function
 
-from .obligations import Obligation, Verdict
+from .obligations import Obligation, lemma_obligation
 from .tape import exact_rational, replay
 
 __all__ = ["stability_function", "stability_function_obligation", "step_identity"]
@@ -62,18 +62,14 @@ def _a_stable() -> tuple[bool, dict]:
 
 def stability_function_obligation() -> Obligation:
     """'|R(z)| < 1 for Re z < 0' for the stepper's ROS2 (expected PROVED)."""
-    def decide():
-        ok, ev = _a_stable()
-        return (Verdict.PROVED if ok else Verdict.REFUTED), ev, (None if ok else ev)
-
-    return Obligation.make(
+    return lemma_obligation(
         id="T2.ros2_a_stable",
         statement="the stepper's ROS2 stability function satisfies |R(z)| < 1 on Re z < 0 (A-stable), so its step "
                   "contracts the linearisation of every Hurwitz piece for every step length h > 0",
         assumptions=("g = the double GAMMA_ROS2, exactly", "the step's linearisation is R(hJ) (step_identity)"),
         parameter_range="every h > 0",
         method="exact: |D(iy)|^2 - |N(iy)|^2 >= 0 (coefficients or Sturm), |R(inf)| < 1, pole at 1/g > 0",
-        decide=decide,
+        holds=_a_stable,
     )
 
 

@@ -1,4 +1,5 @@
-"""Tier 2: checks per fitted movement model (weights, goals), and the signed-weight counterexample.
+"""Tier 2: the signed-weight counterexample, float screening of weight vectors, and :func:`verify_model`, the exact
+per-piece verdicts of a fitted model (:mod:`proofs.pieces`; the float functions below are not used for it).
 
 With the mu-coupling active (theta_R from the robot, not theta itself) the primitives of one DOF no longer
 decouple, and stability depends on the weight vector: positive weights are fine, signed weights (which a

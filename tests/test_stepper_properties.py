@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from tfs import PAPER
 from tfs.stepper import Stepper, StepperError, reference_rollout
-from proofs.tier2 import weights_locally_stable
+from proofs.pieces import fit_piece_proved
 from strategies import finite, fitted_pieces
 
 ROBOT_RATE_HZ = 420.0
@@ -28,8 +28,8 @@ stepper is only required to stay finite after it."""
 
 ESCAPE_FACTOR = 10.0
 """A held piece whose converged solution swings beyond this many times its own scale (|G| + |hold| + the scale
-sqrt(eps / 0.005) its eps was made for + 0.01 rad) is unstable for that hold (the fit checks the blocked robot at
-the piece's start only); there the solution itself runs away or swings wildly, the stepper must stay finite or
+sqrt(eps / 0.005) its eps was made for + 0.01 rad) is unstable for that hold (the strategy draws pieces the fit's
+safeguard would refuse); there the solution itself runs away or swings wildly, the stepper must stay finite or
 refuse with a StepperError, never return inf or NaN, and a comparison with another solver means nothing."""
 
 
@@ -68,7 +68,7 @@ def test_held_robot_stays_finite_and_converged(piece, hold, hold_s):
 def test_moving_robot_stays_finite(piece, amp, freq_hz):
     """theta_R that wanders around the plan (a robot that tracks badly), held over each period: finite."""
     params, G, w, v0 = piece
-    assume(weights_locally_stable(w, G, params))  # as the fit's safeguard leaves them
+    assume(fit_piece_proved(w, G, params))  # as the fit's safeguard leaves them
     N = params.n_primitives
     st_ = Stepper(1, params, rate_hz=ROBOT_RATE_HZ)
     st_.configure(G=[G], w=w[None, :])

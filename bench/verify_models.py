@@ -1,0 +1,144 @@
+"""Benchmark: exact per-piece verdicts of models fitted from the benchmark set, and their agreement with simulation.
+
+For every ``--every``-th arm recording of the set (:func:`tfs.datasets.arm_recording_files`; 1: all), fit
+:func:`tfs.model.fit_model`, save it, and time ``tfs verify MODEL.json``'s checks (:func:`proofs.tier2.verify_model`,
+the tier-1 certificates it reads included). Count the verdicts per case over every piece. Then simulation
+agreement (CasADi cvodes, rtol 1e-10, :func:`tfs.stepper.reference_rollout`, an integrator independent of the
+stepper): every PROVED piece held at 5 angles of its hold interval (evenly spaced, ends included) for 60 s from a
+kick of 1e-3 x its scale off the held equilibrium must settle; every REFUTED piece held at its witness angle must
+not. Settles: the error to the held equilibrium over the last 6 s is below half its largest value over the run, and
+below 1e-2 x the piece's scale sqrt(eps / eps_rel). ``--model`` adds model files fitted elsewhere (e.g. by an
+older fit: reports/demo/model.json has refuted pieces).
+
+Usage::
+
+    python bench/verify_models.py [--data ../shared/data] [--every N] [--model FILE ...] [--agreement-every N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+DEFAULT_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+HOLD_ANGLES = 5
+HOLD_S = 60.0
+KICK_REL = 1e-3
+EPS_REL = 0.005
+
+
+def _settles(params, G, w, hold_piece_rad) -> bool:
+    from tfs.stepper import reference_rollout
+
+    scale = float(np.sqrt(params.eps / EPS_REL))
+    c = (params.beta * G + params.mu * hold_piece_rad) / (params.beta + params.mu * float(np.sum(w)))
+    t = np.linspace(0.0, HOLD_S, 601)
+    try:
+        r = reference_rollout(params, G=G, w=w, t_s=t, x0=np.full(w.size, c + KICK_REL * scale),
+                              theta_R=hold_piece_rad)
+    except RuntimeError:
+        return False
+    err = np.abs(r["theta"] - float(np.sum(w)) * c)
+    if not np.all(np.isfinite(err)):
+        return False
+    last = err[t >= HOLD_S - 6.0]
+    return bool(last.max() < 0.5 * err.max() and last.max() < 1e-2 * scale)
+
+
+def _model_report(model, *, agreement: bool) -> dict:
+    from proofs.pieces import model_piece_systems
+    from proofs.tier1 import tier1_obligations
+    from proofs.tier2 import verify_model
+
+    t0 = time.perf_counter()
+    tier1 = {c.obligation_id: c for c in (ob.check() for ob in tier1_obligations(model.params))}
+    certs = verify_model(model, tier1=tier1)
+    verify_s = time.perf_counter() - t0
+    counts = collections.Counter()
+    by_piece = {}
+    for c in certs:
+        if c.obligation_id.startswith("piece["):
+            where, case = c.obligation_id.rsplit(".", 1)
+            counts[(case, c.verdict.value)] += 1
+            by_piece.setdefault(where, {})[case] = c
+        else:
+            counts[("lemma", c.verdict.value)] += 1
+    agree = collections.Counter()
+    if agreement:
+        for k, name, j, sys_ in model_piece_systems(model):
+            blocked = by_piece[f"piece[segment {k}, {name}, {j}]"]["blocked"]
+            params = next(p.params for p in model.segments[k].pieces[model.joint_names.index(name)][j:j + 1])
+            if blocked.verdict.value == "PROVED":
+                holds = np.linspace(sys_.hold_rad[0], sys_.hold_rad[1], HOLD_ANGLES) - sys_.theta_switch_rad
+                ok = all(_settles(params, sys_.G, sys_.weights, float(h)) for h in holds)
+                agree["proved_settle" if ok else "proved_DISAGREE"] += 1
+            elif blocked.verdict.value == "REFUTED":
+                h = blocked.witness["hold_rad"] - sys_.theta_switch_rad
+                ok = not _settles(params, sys_.G, sys_.weights, float(h))
+                agree["refuted_witness_does_not_settle" if ok else "refuted_DISAGREE"] += 1
+    return {"verify_s": verify_s, "counts": counts, "agreement": agree}
+
+
+def main(argv=None) -> int:
+    from tfs.datasets import arm_recording_files, load_arm_recording
+    from tfs.model import fit_model, load_model, save_model
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, default=DEFAULT_DATA)
+    ap.add_argument("--every", type=int, default=1, help="every N-th recording of the set (1: all)")
+    ap.add_argument("--agreement-every", type=int, default=1, help="simulate the pieces of every N-th model")
+    ap.add_argument("--model", type=Path, nargs="*", default=[], help="model files to verify as well")
+    args = ap.parse_args(argv)
+    files = arm_recording_files(args.data)[:: args.every]
+    totals = collections.Counter()
+    agree = collections.Counter()
+    times, fit_s, failures = {}, 0.0, {}
+    jobs = [("fit", f) for f in files] + [("file", m) for m in args.model]
+    with tempfile.TemporaryDirectory() as tmp:
+        for i, (kind, path) in enumerate(jobs):
+            try:
+                if kind == "fit":
+                    t0 = time.perf_counter()
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        model = fit_model(load_arm_recording(path))
+                    fit_s += time.perf_counter() - t0
+                    model = load_model(save_model(model, Path(tmp) / "m.json"))
+                else:
+                    model = load_model(path)
+            except Exception as exc:  # noqa: BLE001 - reported, the run goes on
+                failures[str(path)] = f"{type(exc).__name__}: {exc}"
+                continue
+            rep = _model_report(model, agreement=i % max(1, args.agreement_every) == 0 or kind == "file")
+            totals.update(rep["counts"])
+            agree.update(rep["agreement"])
+            times[path.name] = round(rep["verify_s"], 3)
+            print(f"[{i + 1}/{len(jobs)}] {path.name}: verify {rep['verify_s']:.2f} s", file=sys.stderr)
+    cases = sorted({c for c, _ in totals})
+    out = {
+        "models": len(times),
+        "verdicts_per_case": {c: {v: totals[(c, v)] for v in ("PROVED", "REFUTED", "OPEN", "NUMERICALLY_SUPPORTED")}
+                              for c in cases},
+        "numerically_supported": sum(n for (c, v), n in totals.items() if v == "NUMERICALLY_SUPPORTED"),
+        "simulation_agreement": dict(agree),
+        "verify_s_per_model": {"max": max(times.values(), default=0.0),
+                               "median": float(np.median(list(times.values()))) if times else 0.0,
+                               "total": round(sum(times.values()), 2)},
+        "verify_s_by_model": times,
+        "fit_s_total": round(fit_s, 2),
+        "failures": failures,
+    }
+    print(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
