@@ -170,3 +170,16 @@ def test_flipped_mu_changes_where_a_held_piece_settles(monkeypatch, restore_grap
                                                                                    beta, -mu))
     bad = reference_rollout(params, G=G, w=w, t_s=t, theta_R=hold)["theta"][-1]
     assert abs(bad - (4 * G + 3 * hold) / 7) > 1e-3
+
+
+@pytest.mark.parametrize("which", ["fit_piece_candidate", "fit_piece_proved"])
+def test_fit_never_keeps_a_piece_the_exact_check_does_not_prove(monkeypatch, which):
+    """The safeguard ends with the exact check: a screening that passes while the exact check fails still refuses
+    (the DOF is refitted with exact checks, then no weights up to the largest ridge are proved: FitError)."""
+    import proofs.pieces as P
+    from tfs.datasets import bundled, load_recording
+    from tfs.model import FitError, fit_model
+
+    monkeypatch.setattr(P, which, lambda *a, **k: False)
+    with pytest.raises(FitError, match="proved stable"):
+        fit_model(load_recording(bundled()))
