@@ -256,6 +256,10 @@ DEFAULT_FIT = FitSettings()
 MAX_RIDGE_REL = 1e6
 """Largest relative ridge a piece's fit escalates to (weights then within ~1e-6 of the uniform mixture)."""
 
+SAFEGUARD_RIDGE_STEP = 2.0
+"""Factor by which the stability safeguard raises a piece's ridge per try: the first proved weights are within this
+factor of the smallest proved ridge (a coarser step costs accuracy: bench/README.md)."""
+
 
 def piece_params(base: TFSParams, G: float, duration_s: float, settings: FitSettings = DEFAULT_FIT, *,
                  excursion: float = 0.0, jump: bool = False, rom_rad: float = 0.0) -> TFSParams:
@@ -656,7 +660,7 @@ def _fit_piece(q, qd, theta0: float, v0: float, rate_hz: float, base: TFSParams,
                 raise FitError(f"a piece of {L} samples (G = {G:.6g} rad) has no weights up to the relative ridge "
                                f"{MAX_RIDGE_REL:g} proved stable (blocked at every hold, PD servo, computed torque); "
                                "fit with stable_weights=False to keep unproved pieces")
-            ridge *= 10.0  # towards the uniform mixture, whose positive weights have the hold-free certificate
+            ridge *= SAFEGUARD_RIDGE_STEP  # towards the uniform mixture, whose positive weights are proved
             w = fit_constrained(A, b, ridge=ridge * base)
     return float(q[-1]), w, params, theta0 + X @ w, float(V[-1] @ w)
 
