@@ -4,7 +4,7 @@ solution (cvodes) wherever the solution itself is well conditioned."""
 import math
 
 import numpy as np
-from hypothesis import assume, example, given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from tfs import PAPER
@@ -68,7 +68,9 @@ def test_held_robot_stays_finite_and_converged(piece, hold, hold_s):
 def test_moving_robot_stays_finite(piece, amp, freq_hz):
     """theta_R that wanders around the plan (a robot that tracks badly), held over each period: finite."""
     params, G, w, v0 = piece
-    assume(fit_piece_proved(w, G, params))  # as the fit's safeguard leaves them
+    if not fit_piece_proved(w, G, params):  # as the fit's safeguard leaves them: a refused piece gets positive weights
+        w = (np.abs(w) + 1e-3) / np.sum(np.abs(w) + 1e-3)
+        assert fit_piece_proved(w, G, params)
     N = params.n_primitives
     st_ = Stepper(1, params, rate_hz=ROBOT_RATE_HZ)
     st_.configure(G=[G], w=w[None, :])
