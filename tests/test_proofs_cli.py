@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 
 import proofs
@@ -35,17 +36,43 @@ def test_cli_params_outside_range(tmp_path, capsys):
 
 
 def test_cli_verifies_a_fitted_model(tmp_path, capsys):
-    import json
-
+    """Every piece of a default fit gets a verdict per case; a blocked-robot refutation names its hold; the exit
+    status says whether all were proved."""
     from tfs.datasets import bundled, load_recording
     from tfs.model import fit_model, save_model
 
     path = save_model(fit_model(load_recording(bundled())), tmp_path / "m.json")
-    assert main(["verify", str(path), "--json", "--no-tier1"]) == 0
-    certs = json.loads(capsys.readouterr().out)
-    pieces = [c for c in certs if c["obligation_id"].startswith("T2.weights[")]
-    assert len(pieces) > 10
-    assert all(c["verdict"] == "NUMERICALLY_SUPPORTED" for c in pieces)  # the fit keeps every piece stable
+    rc = main(["verify", str(path), "--json"])
+    out = json.loads(capsys.readouterr().out)
+    pieces = [c for c in out["pieces"] if c["obligation_id"].startswith("piece[")]
+    cases = {c["obligation_id"].rsplit(".", 1)[1] for c in pieces}
+    assert cases == {"blocked", "step", "servo", "computed_torque", "unperturbed"}
+    assert len(pieces) > 40
+    assert not any(c["verdict"] == "NUMERICALLY_SUPPORTED" for c in pieces)
+    for c in pieces:
+        if c["verdict"] == "REFUTED" and c["obligation_id"].endswith(".blocked"):
+            assert math.isfinite(c["witness"]["hold_rad"])
+    assert rc == (0 if all(c["verdict"] == "PROVED" for c in out["pieces"]) else 1)
+    cover = {r["certificate"]: r for r in out["paper_certificate_coverage"]}
+    assert cover["T1.pd_servo_feedback"]["covers"] == 0  # Kp = 400, one primitive: it covers no fitted piece
+    assert main(["verify", str(path)]) == rc
+    text = capsys.readouterr().out
+    assert "| T1." not in text and "covers the pd_servo case of 0 of" in text  # no paper row printed as a verdict
+
+
+def test_cli_verifies_a_proved_fit(tmp_path, capsys):
+    """A fit with proved_pieces=True keeps only pieces the exact check proves: tfs verify proves every one."""
+    from tfs.datasets import bundled, load_recording
+    from tfs.model import FitSettings, fit_model, save_model
+    from tfs.recording import Recording
+
+    rec = load_recording(bundled())
+    short = Recording.from_array(rec.angles_rad[:200], joint_names=rec.joint_names, rate_hz=rec.rate_hz,
+                                 source="first 2 s")
+    path = save_model(fit_model(short, settings=FitSettings(proved_pieces=True)), tmp_path / "m.json")
+    assert main(["verify", str(path), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["pieces"] and all(c["verdict"] == "PROVED" for c in out["pieces"])
 
 
 def test_cli_model_that_cannot_be_read_is_an_error(tmp_path, capsys):
@@ -61,8 +88,12 @@ def test_fit_can_be_told_to_keep_unstable_weights_and_verify_flags_them(tmp_path
     from tfs.datasets import bundled, load_recording
     from tfs.model import FitSettings, fit_model
 
+    from tfs.recording import Recording
+
     rec = load_recording(bundled())
-    raw = fit_model(rec, settings=FitSettings(stable_weights=False, max_weight_l1=1e12))
-    safe = fit_model(rec)
+    short = Recording.from_array(rec.angles_rad[:200], joint_names=rec.joint_names, rate_hz=rec.rate_hz,
+                                 source="first 2 s")
+    raw = fit_model(short, settings=FitSettings(stable_weights=False, max_weight_l1=1e12))
+    safe = fit_model(short, settings=FitSettings(proved_pieces=True))
     assert any(not c.ok for c in verify_model(raw))
     assert all(c.ok for c in verify_model(safe))

@@ -184,8 +184,16 @@ class FitSettings:
         0.80 of the limits; 16 gives 5 deg but costs fit accuracy on the benchmark (worst DOF 30 % of ROM
         against 4.8 % unbounded: the refinement then splits into many tiny pieces).
     stable_weights : bool — raise a piece's ridge tenfold while its weights make the mu-coupled mixture unstable
-        with the robot blocked or PD-servoed (the tier-2 check of proofs/; DESIGN §4: signed weights can). With
-        ridge -> infinity the weights tend to the uniform mixture, which is stable, so this ends.
+        with the robot blocked at the piece's start or PD-servoed (a float eigenvalue check,
+        :func:`proofs.tier2.weights_locally_stable`; DESIGN §4: signed weights can be unstable). It does not look
+        at other hold angles: ``tfs verify MODEL`` decides every piece exactly over its whole hold interval and
+        refutes those a hold breaks, with the hold.
+    proved_pieces : bool — instead, raise a piece's ridge until its weights are proved stable, exactly, with the
+        robot blocked at every hold angle, PD-servoed and under computed torque with the gains the simulation runs
+        (:func:`proofs.pieces.fit_piece_proved`, the check ``tfs verify`` makes); a piece still unproved at the
+        largest ridge raises :class:`FitError`. Off by default: measured on every 40th recording of the benchmark
+        set it costs fit accuracy (median 0.029 -> 0.34 %, worst 0.14 -> 2.7 % of ROM) and 35x the fit time
+        (bench/README.md).
     end_weight : float — weight of the exit-state rows (end position, end velocity), relative to all other rows.
     end_velocity_weight_s : float — the end-velocity row's scale [s].
     sensitivity_weight : float — when a DOF's chain fails the conditioning check, it is refitted with rows that
@@ -218,6 +226,7 @@ class FitSettings:
     use_start_velocity: bool = True
     max_weight_l1: float = 64.0
     stable_weights: bool = True
+    proved_pieces: bool = False
     end_weight: float = 0.0
     end_velocity_weight_s: float = 0.1
     sensitivity_weight: float = 0.03
@@ -237,8 +246,9 @@ class FitSettings:
         for name in ("velocity_weight_s", "ridge_rel", "end_weight", "sensitivity_weight", "end_velocity_weight_s", "refine_tolerance_rel", "refine_tolerance_abs_rad",
                      "scale_floor_rom_rel"):
             _real(f"FitSettings.{name}", getattr(self, name), nonneg=True)
-        if not isinstance(self.stable_weights, bool):
-            raise ModelError(f"FitSettings.stable_weights must be a bool, got {self.stable_weights!r}")
+        for name in ("stable_weights", "proved_pieces"):
+            if not isinstance(getattr(self, name), bool):
+                raise ModelError(f"FitSettings.{name} must be a bool, got {getattr(self, name)!r}")
         if not isinstance(self.use_start_velocity, bool):
             raise ModelError(f"FitSettings.use_start_velocity must be a bool, got {self.use_start_velocity!r}")
 
@@ -259,6 +269,10 @@ DEFAULT_FIT = FitSettings()
 
 MAX_RIDGE_REL = 1e6
 """Largest relative ridge a piece's fit escalates to (weights then within ~1e-6 of the uniform mixture)."""
+
+SAFEGUARD_RIDGE_STEP = 2.0
+"""Factor by which the stability safeguard raises a piece's ridge per try: the first proved weights are within this
+factor of the smallest proved ridge (a coarser step costs accuracy: bench/README.md)."""
 
 
 def piece_params(base: TFSParams, G: float, duration_s: float, settings: FitSettings = DEFAULT_FIT, *,
@@ -621,8 +635,11 @@ def _replace_dof(s: Segment, d: int, dof: tuple, *, goal: float | None = None, s
 
 
 def _fit_piece(q, qd, theta0: float, v0: float, rate_hz: float, base: TFSParams, settings: FitSettings, *,
-               jump: bool = False, sensitivity: float = 0.0, rom_rad: float = 0.0):
-    """Fit one piece over samples q (L+1,) from the plan state (theta0, v0). Returns (goal, w, params, plan, v_end)."""
+               jump: bool = False, sensitivity: float = 0.0, rom_rad: float = 0.0, exact: bool = False):
+    """Fit one piece over samples q (L+1,) from the plan state (theta0, v0). Returns (goal, w, params, plan, v_end).
+
+    ``exact``: the stability safeguard decides each try exactly; otherwise by its float screening
+    (:func:`proofs.pieces.fit_piece_candidate`), and :func:`_fit_dof` checks the pieces it keeps exactly."""
     L = q.size - 1
     G = float(q[-1] - theta0)
     params = piece_params(base, G, L / rate_hz, settings, excursion=float(np.max(np.abs(q - theta0))), jump=jump,
@@ -659,7 +676,18 @@ def _fit_piece(q, qd, theta0: float, v0: float, rate_hz: float, base: TFSParams,
     while np.abs(w).sum() > settings.max_weight_l1 and ridge < MAX_RIDGE_REL:
         ridge *= 10.0  # more weight towards the uniform mixture (sum |w| = 1) until the bound holds
         w = fit_constrained(A, b, ridge=ridge * base)
-    if settings.stable_weights:
+    if settings.proved_pieces:
+        from proofs.pieces import fit_piece_candidate, fit_piece_proved
+
+        accept = fit_piece_proved if exact else fit_piece_candidate
+        while not accept(w, G, params):
+            if ridge >= MAX_RIDGE_REL:
+                raise FitError(f"a piece of {L} samples (G = {G:.6g} rad) has no weights up to the relative ridge "
+                               f"{MAX_RIDGE_REL:g} proved stable (blocked at every hold, PD servo, computed torque); "
+                               "fit with proved_pieces=False to keep pieces tfs verify may refute")
+            ridge *= SAFEGUARD_RIDGE_STEP  # towards the uniform mixture, whose positive weights are proved
+            w = fit_constrained(A, b, ridge=ridge * base)
+    elif settings.stable_weights:
         from proofs.tier2 import weights_locally_stable
 
         while ridge < MAX_RIDGE_REL and not weights_locally_stable(w, G, params):
@@ -678,6 +706,27 @@ def _chain(pieces, theta0: float, v0: float, rate_hz: float) -> np.ndarray:
 
 def _fit_dof(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings, v_start: float,
              jumps: frozenset = frozenset(), *, noise_rad: float = 0.0):
+    """:func:`_fit_dof_tries`, and the stability safeguard's exact check of every piece kept: the tries screen
+    their pieces in floats (fast); should a kept piece fail the exact check, the DOF is fitted again with every
+    try decided exactly (no piece is kept unproved)."""
+    pieces, plan = _fit_dof_tries(q, qd, cuts, rate_hz, base, settings, v_start, jumps, noise_rad=noise_rad)
+    if settings.proved_pieces and not _pieces_proved(pieces, plan):
+        pieces, plan = _fit_dof_tries(q, qd, cuts, rate_hz, base, settings, v_start, jumps, noise_rad=noise_rad,
+                                      exact=True)
+        if not _pieces_proved(pieces, plan):  # pragma: no cover - every exact try was proved where it was made
+            raise FitError("a fitted piece failed the exact stability check after an exact refit")
+    return pieces, plan
+
+
+def _pieces_proved(pieces, plan) -> bool:
+    """Every piece (k0, k1, goal, w, params) proved stable exactly, at the fit's G = goal - plan[k0]."""
+    from proofs.pieces import fit_piece_proved
+
+    return all(fit_piece_proved(w, goal - float(plan[k0]), params) for k0, _, goal, w, params in pieces)
+
+
+def _fit_dof_tries(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings, v_start: float,
+                   jumps: frozenset = frozenset(), *, noise_rad: float = 0.0, exact: bool = False):
     """Sequential fit of one DOF, checked for conditioning. Returns (pieces (k0, k1, goal, w, params), plan (T,)).
 
     Conditioning: a chain of short pieces with large weights can amplify a tiny change of its start state
@@ -702,7 +751,7 @@ def _fit_dof(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings
     memo: dict = {}  # tries share pieces (the same range from the same state): each is fitted and mapped once
     for min_split_s, c, s in tries:
         pieces, plan = _fit_dof_once(q, qd, cuts, rate_hz, base, s, v_start, min_split_s, jumps, c,
-                                     noise_rad=noise_rad, memo=memo)
+                                     noise_rad=noise_rad, memo=memo, exact=exact)
         gain = 1.0 if len(pieces) <= 1 else chain_gain(pieces, float(q[0]), v_start, rate_hz, rom, memo=memo)
         rmse = float(np.sqrt(np.mean((plan - q) ** 2)))
         if gain <= settings.perturbation_gain_max and (s is settings or rmse <= _enough(tried, floor)):
@@ -797,7 +846,8 @@ def _piece_map(k0, k1, goal, w, params, th, v, rate_hz, rom_rad):
 
 
 def _fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, jumps=frozenset(),
-                  sensitivity: float = 0.0, *, noise_rad: float = 0.0, memo: dict | None = None):
+                  sensitivity: float = 0.0, *, noise_rad: float = 0.0, memo: dict | None = None,
+                  exact: bool = False):
     plan = np.empty_like(q)
     rom = float(q.max() - q.min())
     tol = max(settings.refine_tolerance_rel * rom, settings.refine_tolerance_abs_rad, noise_rad)
@@ -807,10 +857,10 @@ def _fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, ju
     def fit_range(k0, k1, th, thd):
         """Pieces over samples k0..k1 from the plan state (th, thd): (pieces, plan, sse, theta_end, v_end)."""
         jump = k1 == k0 + 1 and k0 in jumps
-        key = ("piece", k0, k1, th, thd, sensitivity, id(settings))
+        key = ("piece", k0, k1, th, thd, sensitivity, id(settings), exact)
         if key not in memo:
             memo[key] = (settings, _fit_piece(q[k0:k1 + 1], qd[k0:k1 + 1], th, thd, rate_hz, base, settings,
-                                              jump=jump, sensitivity=sensitivity, rom_rad=rom))
+                                              jump=jump, sensitivity=sensitivity, rom_rad=rom, exact=exact))
         goal, w, params, seg, v_end = memo[key][1]
         sse = float(np.sum((seg - q[k0:k1 + 1]) ** 2))
         single = ([(k0, k1, goal, w, params)], seg, sse, float(seg[-1]), v_end)
