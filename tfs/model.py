@@ -732,8 +732,10 @@ def _fit_dof_tries(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSe
     Conditioning: a chain of short pieces with large weights can amplify a tiny change of its start state
     (measured: 1e-6 rad at the start of ADL005DL3's left shoulder abduction became 17000 rad with 0.03 s pieces).
     While :func:`chain_gain` exceeds ``perturbation_gain_max`` the DOF is refitted, with the exit-sensitivity rows
-    (weight ``sensitivity_weight``, then 3x) and then with twice the shortest split, up to 16x, and last with the
-    weights bounded by :data:`SAFE_WEIGHT_L1` (module docstring); the best conditioned try is kept.
+    (weight ``sensitivity_weight``, then 3x), with sum |w| bounded by :data:`BOUNDED_WEIGHT_L1` (kept if within
+    twice the error of the tries before), then with twice the shortest split, up to 16x, and last with the weights
+    bounded by :data:`SAFE_WEIGHT_L1` (module docstring); when none meets the bound, the best conditioned of the
+    accurate tries is kept. ``exact``: the safeguard of ``proved_pieces`` decides each piece exactly.
     """
     rom = float(q.max() - q.min())
     min_split_s = settings.min_split_s
