@@ -97,3 +97,21 @@ def test_fit_can_be_told_to_keep_unstable_weights_and_verify_flags_them(tmp_path
     safe = fit_model(short, settings=FitSettings(proved_pieces=True))
     assert any(not c.ok for c in verify_model(raw))
     assert all(c.ok for c in verify_model(safe))
+
+
+def test_fit_proved_pieces_from_the_command_line_verifies(tmp_path, capsys):
+    """tfs fit --proved-pieces writes a model whose every piece tfs verify proves (exit 0)."""
+    from tfs.datasets import bundled, load_recording
+    from tfs.io_csv import write_csv
+    from tfs.recording import Recording
+
+    rec = load_recording(bundled())
+    csv = tmp_path / "short.csv"
+    write_csv(csv, Recording.from_array(rec.angles_rad[:200], joint_names=rec.joint_names, rate_hz=rec.rate_hz,
+                                        source="first 2 s"))
+    model = tmp_path / "m.json"
+    assert main(["fit", str(csv), "-o", str(model), "--proved-pieces"]) == 0
+    capsys.readouterr()
+    assert main(["verify", str(model), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["pieces"] and all(c["verdict"] == "PROVED" for c in out["pieces"])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 
 from ..checks import blame, check_outputs, positive_hz
 
@@ -21,20 +22,24 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--rate", type=positive_hz, default=None, help="sampling rate [Hz] of a CSV without a time column")
     p.add_argument("--force", action="store_true",
                    help="write the model even if it misses its recording by more than the fit check allows")
+    p.add_argument("--proved-pieces", action="store_true",
+                   help="keep only pieces proved stable at every hold angle, PD-servoed and under computed torque "
+                        "(the checks of tfs verify); costs accuracy and fit time")
     p.set_defaults(func=run)
     return p
 
 
 def run(args) -> int:
     from tfs.datasets import load_recording
-    from tfs.model import fit_model, parameter_count, save_model
+    from tfs.model import DEFAULT_FIT, fit_model, parameter_count, save_model
     from tfs.replay import relative_rmse, replay
 
     check_outputs([("-o", args.output)], [("RECORDING", args.recording)])
     joints = None if args.joints is None else [j.strip() for j in args.joints.split(",") if j.strip()]
     rec = load_recording(args.recording, format=args.format, rate_hz=args.rate, unit=args.unit, joints=joints)
     with blame("RECORDING", args.recording):
-        model = fit_model(rec, source=str(args.recording), force=args.force)
+        kw = {"settings": replace(DEFAULT_FIT, proved_pieces=True)} if args.proved_pieces else {}
+        model = fit_model(rec, source=str(args.recording), force=args.force, **kw)
         err = relative_rmse(rec.angles_rad, replay(model).theta)
     save_model(model, args.output)
     pieces = sum(len(dof) for s in model.segments for dof in s.pieces)
