@@ -72,7 +72,7 @@ import numpy as np
 from . import __version__
 from .driver import ChainPiece, run_chain
 from .files import atomic_write, load_json
-from .stepper import StepperError
+from .stepper import DEFAULT_TOLERANCE_RAD, StepperError
 from .learning import DEFAULT_RELATIVE_RIDGE, fit_constrained, primitive_regressors, savgol_velocity
 from .params import PAPER, ParameterError, TFSParams, settings_kwargs
 from .noise import SMOOTH_POLYORDER, noise_sigma_rad, smooth_to_noise
@@ -761,14 +761,22 @@ def _fit_dof_tries(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSe
         tried.append((gain, rmse, pieces, plan))
     # no try met the bound within the accuracy of the others: among the tries accurate enough (within the
     # refinement tolerance, or twice the best one that does not run away; the last resort's bounded weights
-    # condition every chain, but may fit far worse), the most accurate one that meets the bound, else the best
-    # conditioned
-    finite = [t for t in tried if math.isfinite(t[0])] or tried
+    # condition every chain, but may fit far worse), the most accurate one that meets the bound; else the try whose
+    # replay is expected closest to the recording: its fit error plus the stepper's error amplified by its gain
+    finite = [t for t in tried if math.isfinite(t[0])]
+    if not finite:
+        return min(tried, key=lambda t: t[1])[2:]
     enough = _enough(finite, floor)
     near = [t for t in finite if t[1] <= enough + 1e-12]
     meeting = [t for t in near if t[0] <= settings.perturbation_gain_max]
-    gain, _, pieces, plan = min(meeting, key=lambda t: t[1]) if meeting else min(near, key=lambda t: t[0])
-    return pieces, plan
+    if meeting:
+        return min(meeting, key=lambda t: t[1])[2:]
+    return min(finite, key=lambda t: t[1] + t[0] * REPLAY_ERROR_PER_GAIN_RAD)[2:]
+
+
+REPLAY_ERROR_PER_GAIN_RAD = 3.0 * DEFAULT_TOLERANCE_RAD
+"""The stepper's global error in a replay per unit of chain gain [rad]: about 3x its local tolerance (measured
+against cvodes on the paper's movement, tfs.stepper). The gain multiplies it into the replay's error."""
 
 
 def _enough(tried, floor: float) -> float:
