@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from .files import ensure_folder
-from .params import PAPER, SERVO_GAINS, TFSParams
-from .report import Report, run_stage
+from tfs import __version__
+from tfs.files import ensure_folder
+from tfs.params import PAPER, SERVO_GAINS, TFSParams
+from tfs.report import Report, run_stage
 
 __all__ = ["DemoSettings", "run_demo", "run_report", "OutputExistsError"]
 
@@ -91,7 +91,7 @@ def _fmt(x: float, digits: int = 3) -> str:
 
 
 def stage_paper_figures(report: Report, figdir: Path, params: TFSParams) -> None:
-    from .figures import figure1_data, figure3_data, plot_figure1, plot_figure3
+    from tfs.figures import figure1_data, figure3_data, plot_figure1, plot_figure3
 
     sec = report.section("Figures 1 and 3: the primitives, and a perturbed plan")
 
@@ -118,8 +118,8 @@ def stage_paper_figures(report: Report, figdir: Path, params: TFSParams) -> None
 
 
 def stage_figure2(report: Report, figdir: Path, params: TFSParams) -> None:
-    from .datasets import bundled, load_recording
-    from .figures import figure2_data, plot_figure2
+    from tfs.datasets import bundled, load_recording
+    from tfs.figures import figure2_data, plot_figure2
 
     sec = report.section("Figure 2: fit of a real elbow reach")
 
@@ -173,8 +173,8 @@ def stage_proofs(report: Report, params: TFSParams, model=None) -> list:
 def stage_model(report: Report, figdir: Path, rec, params: TFSParams, *, out_dir: Path, model=None):
     """Fit the multi-joint model (unless given), save it, replay it, tabulate the fit error per segment and DOF,
     Figure 5."""
-    from .model import fit_model, save_model
-    from .replay import replay
+    from tfs.model import fit_model, save_model
+    from tfs.replay import replay
 
     sec = report.section("The movement model (segments, sub-goals, fit error)")
     given = model
@@ -223,7 +223,7 @@ def stage_model(report: Report, figdir: Path, rec, params: TFSParams, *, out_dir
 
 
 def _figure5(model, rec, path: Path) -> Path:
-    from .figures_model import figure5
+    from tfs.figures_model import figure5
 
     return figure5(path, recording=rec, model=model).path
 
@@ -290,7 +290,7 @@ def stage_robot(report: Report, figdir: Path, model, settings: DemoSettings) -> 
 
 def _plot_torques(exp, joint_map, path: Path) -> Path:
     """Torques of the driven joints, without and with the push, beside their effort limits."""
-    from .plotting import pyplot, save_figure
+    from tfs.plotting import pyplot, save_figure
 
     plt = pyplot()
     jm = joint_map.select(exp.free.dofs)
@@ -315,7 +315,7 @@ def _plot_torques(exp, joint_map, path: Path) -> Path:
 def run_demo(out_dir: str | Path, *, settings: DemoSettings = DemoSettings(), force: bool = False,
              recording_path: str | Path | None = None, log=print) -> tuple[Path, list]:
     """Run the whole job on the bundled default recording (or ``recording_path``); returns (report.html, failures)."""
-    from .datasets import BUNDLED_DEFAULT, bundled, load_recording
+    from tfs.datasets import BUNDLED_DEFAULT, bundled, load_recording
 
     out = prepare_output(out_dir, force=force)
     figdir = out / "figures"
@@ -353,7 +353,7 @@ def run_report(model_path: str | Path | None, out_dir: str | Path, *, settings: 
             "The primitives of Ijspeert, Nakanishi & Schaal (2001) with the paper's parameters: Figures 1-3 "
             "computed by the running code, and the paper's stability claims (and the ones it missed) checked.")
     else:
-        from .model import load_model
+        from tfs.model import load_model
 
         path = Path(model_path)
         report = Report(f"TFS verification report: {path.name}")
@@ -394,7 +394,7 @@ def _finish(report: Report, out: Path, settings: DemoSettings, params: TFSParams
 
 def _model_recording_section(report: Report, figdir: Path, model, params: TFSParams, out: Path) -> None:
     """Fit error and Figure 5 against the model's source recording, when it can be found."""
-    from .datasets import load_recording
+    from tfs.datasets import load_recording
 
     source = model.provenance.get("source")
     sec = report.section("The movement model against its recording")

@@ -63,10 +63,10 @@ def run_trainer_demo(*, robot_name: str = "human", rate_hz: float = 420.0, **con
     from robots.joint_map import load_joint_map
     from robots.models import load_robot
 
-    from . import trainer as T
-    from .datasets import UI_PRMD_TRAINER_JOINTS, bundled, load_ui_prmd
-    from .model import fit_model
-    from .recording import ARM_DOFS_RIGHT
+    from tfs import trainer as T
+    from tfs.datasets import UI_PRMD_TRAINER_JOINTS, bundled, load_ui_prmd
+    from tfs.model import fit_model
+    from tfs.recording import ARM_DOFS_RIGHT
 
     joints = UI_PRMD_TRAINER_JOINTS["R"]
     therapist = load_ui_prmd(bundled(THERAPIST), joints=joints)
@@ -94,7 +94,7 @@ def run_trainer_demo(*, robot_name: str = "human", rate_hz: float = 420.0, **con
 def _phases(run, duration_s: float) -> list[int]:
     """Control periods of the start, the apex (the trainer's cut between the way out and back, at the deepest
     minimum of the realised joint speed) and the end of the movement (``duration_s``, before the hold)."""
-    from . import trainer as T
+    from tfs import trainer as T
 
     n = min(int(round(duration_s * run.rate_hz)), run.qd_real.shape[0])
     return T.speed_minima_cuts(run.qd_real[:n], 2, run.rate_hz, min_segment_s=T.DEFAULT_TRAINER.min_segment_s,
@@ -104,7 +104,7 @@ def _phases(run, duration_s: float) -> list[int]:
 def plot_trainer_angles(demo: TrainerDemo, path: str | Path) -> Path:
     """Per arm DOF: the therapist's recording, the patient's, and the humanoid performing the corrected
     demonstration (plan dashed) [deg] over time from each movement's start."""
-    from .plotting import pyplot, save_figure
+    from tfs.plotting import pyplot, save_figure
 
     plt = pyplot()
     run = demo.demo_run
@@ -127,8 +127,8 @@ def stage_trainer(report, figdir: Path, settings) -> None:
     """The Virtual Trainer section of the demo report (module docstring)."""
     from robots.pictures import plot_postures
 
-    from . import trainer as T
-    from .report import run_stage
+    from tfs import trainer as T
+    from tfs.report import run_stage
 
     sec = report.section("The Virtual Trainer: a patient's execution scored, and the corrected demonstration")
     res, fail = run_stage("virtual trainer", lambda: run_trainer_demo(
