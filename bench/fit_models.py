@@ -86,9 +86,11 @@ def _shared(plan, rate_hz: float, n_samples: int) -> tuple[np.ndarray, np.ndarra
     return np.flatnonzero(on), k[on].astype(int)
 
 
-def _rel(Q, P) -> np.ndarray:
+def _rel(Q, P, rows=None) -> np.ndarray:
+    """RMSE / ROM per DOF of P against the recording Q (ROM of all of Q); ``rows``: the samples of Q that P's rows
+    stand for (default all)."""
     rom = np.ptp(Q, axis=0)
-    rmse = np.sqrt(np.mean((P - Q) ** 2, axis=0))
+    rmse = np.sqrt(np.mean((P - (Q if rows is None else Q[rows])) ** 2, axis=0))
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(rom > 0, rmse / np.where(rom > 0, rom, 1.0), np.nan)
 
@@ -96,10 +98,7 @@ def _rel(Q, P) -> np.ndarray:
 def _rel_shared(Q, plan, rate_hz: float) -> np.ndarray:
     """RMSE / ROM of ``plan`` against the recording Q at the instants they share (:func:`_shared`)."""
     j, k = _shared(plan, rate_hz, Q.shape[0])
-    rom = np.ptp(Q, axis=0)
-    rmse = np.sqrt(np.mean((plan.theta[k] - Q[j]) ** 2, axis=0))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(rom > 0, rmse / np.where(rom > 0, rom, 1.0), np.nan)
+    return _rel(Q, plan.theta[k], rows=j)
 
 
 def _rate_gap_deg(model, rate_hz: float) -> float:
