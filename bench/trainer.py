@@ -122,7 +122,7 @@ def learned_trajectory_scorer(ref: T.Reference, correct, incorrect):
 
     X = np.array([design(v) for v in np.vstack([Vc, Vi])])
     y = np.concatenate([np.zeros(len(Vc)), np.ones(len(Vi))])
-    w, _ = T._logistic(X, y, ref.settings.l2)
+    w = T.fit_logistic(X, y, ref.settings.l2).weights
     return lambda f: float(design(_trajectory_vector(f)) @ w)
 
 

@@ -25,7 +25,7 @@ def recs():
 
 def test_u_fit_is_fit_constrained_in_u_coordinates():
     # the solver in u = G w must equal fit_constrained's ridge problem for G != 0 (module docstring, item 4)
-    X, V, A, _, _ = T._basis(T.DEFAULT_TRAINER)
+    X, V, A = T.basis(T.DEFAULT_TRAINER).X, T.basis(T.DEFAULT_TRAINER).V, T.basis(T.DEFAULT_TRAINER).A
     s = np.linspace(0, 1, X.shape[0])
     q = 0.7 * (10 * s**3 - 15 * s**4 + 6 * s**5)
     qd = 0.7 * (30 * s**2 - 60 * s**3 + 30 * s**4)

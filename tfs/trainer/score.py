@@ -1,0 +1,148 @@
+r"""The 0-100 score of a recording against a reference, and the comparison a user reads (:func:`compare`).
+
+With a learned direction (:func:`tfs.trainer.reference.learned_deviation`) the learned deviation s is mapped to
+
+.. math:: \mathrm{score} = 100 \cdot 2^{-\max(s, 0) / s_{half}}
+
+(score 50 at the learned boundary, 100 at or "better than" the reference); without one the unsupervised
+deviation D (:func:`tfs.trainer.reference.unsupervised_deviation`) is mapped to
+
+.. math:: \mathrm{score} = 100 \cdot 2^{-(D / D_{half})^2}
+
+with :data:`D_HALF` = 2 (two spreads of the correct demonstrations: score 50). A recording further than
+:data:`OTHER_EXERCISE_D` spreads from the reference is reported as probably another exercise, not scored.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from .features import Features, features
+from .recognition import classify
+from .reference import Reference, learned_deviation, unsupervised_deviation
+from .settings import TrainerError
+from .wording import describe
+
+__all__ = ["D_HALF", "OTHER_EXERCISE_D", "Comparison", "score_features", "compare"]
+
+D_HALF = 2.0
+"""Unsupervised deviation (RMS z per group, averaged) that scores 50: two spreads of the correct demonstrations."""
+
+OTHER_EXERCISE_D = 6.0
+"""Unsupervised deviation above which the recording is reported as probably another exercise, not scored."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Comparison:
+    """The result of :func:`compare`.
+
+    Parameters
+    ----------
+    score : float
+        0..100, 100 = as the reference.
+    deviation : float
+        The deviation the score maps (learned s, or unsupervised D).
+    unsupervised_d : float
+        D (:func:`tfs.trainer.reference.unsupervised_deviation`).
+    method : str
+        ``'learned'`` or ``'unsupervised'``.
+    reference_name : str
+        The reference's exercise.
+    per_dof : dict of str to dict
+        Joint to its numbers (amplitude difference per segment [deg], shape RMS [deg], z).
+    per_segment : list of dict
+        Duration, reference duration, ratio per segment.
+    deviations : tuple of Deviation
+        The findings in words, largest first.
+    features : Features
+        Of the recording, aligned to the reference.
+    """
+
+    score: float
+    deviation: float
+    unsupervised_d: float
+    method: str
+    reference_name: str
+    per_dof: dict
+    per_segment: list
+    deviations: tuple
+    features: Features
+
+    def to_dict(self) -> dict:
+        """The comparison as a JSON object (what ``tfs compare --json`` prints)."""
+        return {"score": self.score, "reference": self.reference_name, "method": self.method,
+                "deviation": self.deviation, "unsupervised_deviation": self.unsupervised_d,
+                "per_dof": self.per_dof, "per_segment": self.per_segment,
+                "deviations": [d.to_dict() for d in self.deviations],
+                "cuts_s": self.features.cuts_s.tolist()}
+
+
+def score_features(ref: Reference, f: Features) -> tuple[float, str, float]:
+    """Score features ``f`` against ``ref`` (module docstring: the two mappings).
+
+    Parameters
+    ----------
+    ref : Reference
+    f : Features
+        Aligned to ``ref`` (:meth:`Reference.align`).
+
+    Returns
+    -------
+    score : float
+        0-100 (not clipped).
+    method : str
+        ``'learned'`` or ``'unsupervised'``.
+    deviation : float
+        The learned s or the unsupervised D that was mapped.
+    """
+    if ref.direction is not None:
+        s = learned_deviation(ref, f)
+        return 100.0 * 2.0 ** (-max(s, 0.0) / ref.s_half), "learned", s
+    D = unsupervised_deviation(ref, f)
+    return 100.0 * 2.0 ** (-((D / D_HALF) ** 2)), "unsupervised", D
+
+
+def compare(reference: Reference, recording, *, references: Sequence[Reference] = ()) -> Comparison:
+    """Score ``recording`` against ``reference`` and describe the deviations.
+
+    Parameters
+    ----------
+    reference : Reference
+    recording : tfs.recording.Recording
+    references : sequence of Reference
+        Optional library: when the recording looks like another exercise, the error message names the closest.
+
+    Returns
+    -------
+    Comparison
+
+    Raises
+    ------
+    TrainerError
+        Other joints, too short for the reference's segments, no movement, or another exercise (unsupervised
+        deviation above :data:`OTHER_EXERCISE_D`).
+    """
+    f = reference.align(features(recording, reference.n_segments, joint_names=reference.joint_names,
+                                 settings=reference.settings))
+    D = unsupervised_deviation(reference, f)
+    where = getattr(recording, "source", "recording")
+    if D > OTHER_EXERCISE_D:
+        guess = ""
+        if references:
+            try:
+                best, dist = classify(recording, references)
+                guess = f"; it is closest to reference {best.name!r} (recognition distance {dist:.1f})"
+            except TrainerError:
+                guess = "; none of the other references fits it either"
+        raise TrainerError(f"{where}: this does not look like {reference.name!r}: its deviation is {D:.1f} "
+                           f"spreads of the reference's demonstrations (above {OTHER_EXERCISE_D:g}){guess}. "
+                           "Compare it with the reference of the exercise it is")
+    z = reference.z(f)
+    score, method, dev = score_features(reference, f)
+    words = describe(reference, f, z)
+    return Comparison(score=float(np.clip(score, 0.0, 100.0)), deviation=float(dev), unsupervised_d=D,
+                      method=method, reference_name=reference.name, per_dof=words.per_dof,
+                      per_segment=words.per_segment, deviations=words.deviations, features=f)
