@@ -59,7 +59,6 @@ def detect_format(p: str) -> str:
     )
 
 
-
 def _load_npy(p: str, rate_hz: float | None, unit: str, joints: Sequence[str] | None) -> Recording:
     """A recording from a ``.npy`` array (joints and rate given) or a ``.npz`` with ``angles`` (and optionally
     ``time_s`` and ``joint_names``)."""
@@ -93,7 +92,6 @@ def _load_npy(p: str, rate_hz: float | None, unit: str, joints: Sequence[str] | 
     if time_s is not None and rate_hz is not None:
         raise RecordingError(f"{p}: the .npz has time_s; do not pass rate_hz as well")
     return Recording.from_array(angles, joint_names=names, rate_hz=rate_hz, time_s=time_s, unit=unit, source=p)
-
 
 
 def load_recording(

@@ -166,7 +166,24 @@ def _all_column_names(sensor: str) -> tuple[str, ...]:
     return tuple(f"{j}.{k}" for j in UI_PRMD_KINECT_JOINTS for k in ("c0", "c1", "c2"))
 
 
-def _ui_prmd_columns(p: str, sensor: str, side: str, joints) -> tuple[tuple[str, ...], list[int]]:
+@dataclass(frozen=True, kw_only=True)
+class _Columns:
+    """Columns of a UI-PRMD file chosen by name: the names, and their 0-based indices in the file."""
+
+    names: tuple
+    indices: list
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class _DropoutRuns:
+    """Dropout rows of a UI-PRMD file: the leading and trailing counts, and the interior rows."""
+
+    lead: int
+    trail: int
+    interior: np.ndarray
+
+
+def _ui_prmd_columns(p: str, sensor: str, side: str, joints) -> _Columns:
     """Names and 0-based column indices of ``joints`` (canonical arm names of ``side`` or ``<joint>.<axis>``)."""
     wanted = (joints,) if isinstance(joints, str) else tuple(joints)
     if not wanted:
@@ -183,7 +200,7 @@ def _ui_prmd_columns(p: str, sensor: str, side: str, joints) -> tuple[tuple[str,
             f"{p}: no column(s) {', '.join(map(repr, unknown))} in a UI-PRMD {sensor} file; name the arm DOFs "
             f"({', '.join(canonical_arm(side))}) or any column as <joint>.<axis> (e.g. {example!r})"
         )
-    return wanted, [index[n] for n in wanted]
+    return _Columns(names=wanted, indices=[index[n] for n in wanted])
 
 
 def _dropout_groups(names: Sequence[str], side: str) -> list[list[int]]:
@@ -195,7 +212,7 @@ def _dropout_groups(names: Sequence[str], side: str) -> list[list[int]]:
     return list(groups.values())
 
 
-def _zero_runs(raw: np.ndarray, groups: Sequence[Sequence[int]]) -> tuple[int, int, np.ndarray]:
+def _zero_runs(raw: np.ndarray, groups: Sequence[Sequence[int]]) -> _DropoutRuns:
     """Leading and trailing counts of dropout rows, and the interior such rows: rows in which every column of
     some group is exactly 0."""
     zero = np.zeros(raw.shape[0], dtype=bool)
@@ -205,7 +222,7 @@ def _zero_runs(raw: np.ndarray, groups: Sequence[Sequence[int]]) -> tuple[int, i
     lead = int(np.argmin(zero)) if not zero.all() else n
     trail = int(np.argmin(zero[::-1])) if not zero.all() else n
     interior = np.flatnonzero(zero[lead : n - trail]) + lead if lead < n else np.empty(0, dtype=int)
-    return lead, trail, interior
+    return _DropoutRuns(lead=lead, trail=trail, interior=interior)
 
 
 def load_ui_prmd(
@@ -292,12 +309,14 @@ def load_ui_prmd(
         return Recording.from_array(data, joint_names=_all_column_names(sensor), rate_hz=rate, unit="deg", source=p, info=info)
     names = canonical_arm(the_side)
     if joints is not None:
-        names, cols = _ui_prmd_columns(p, sensor, the_side, joints)
+        chosen = _ui_prmd_columns(p, sensor, the_side, joints)
+        names, cols = chosen.names, chosen.indices
     raw = data[:, list(cols)]
     notes: list[str] = []
     t0_s = 0.0
     if trim_dropouts:
-        lead, trail, interior = _zero_runs(raw, _dropout_groups(names, the_side))
+        runs = _zero_runs(raw, _dropout_groups(names, the_side))
+        lead, trail, interior = runs.lead, runs.trail, runs.interior
         n = raw.shape[0]
         if interior.size:
             raise RecordingError(

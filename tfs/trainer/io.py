@@ -211,4 +211,3 @@ def load_references(directory: str | os.PathLike) -> list[Reference]:
     if not refs:
         raise TrainerError(f"{d}: no *.json references; build them with `tfs compare --make-reference`")
     return refs
-

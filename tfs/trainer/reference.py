@@ -330,5 +330,3 @@ def make_reference(correct: Sequence, *, incorrect: Sequence = (), name: str | N
             if s_half > 0:
                 ref = replace(ref, direction=w, s_half=s_half, n_incorrect=len(Fi))
     return ref
-
-
