@@ -42,8 +42,23 @@ class OutputPathError(ValueError):
 
 
 def output_folder(target: str | os.PathLike[str]) -> Path:
-    """The folder ``target`` will be written into; :class:`OutputPathError` when it does not exist or
-    ``target`` is a folder (checked by every writer, and by commands before they start work)."""
+    """The folder ``target`` will be written into (checked by every writer, and by commands before they start).
+
+    Parameters
+    ----------
+    target : str or os.PathLike
+        The file to be written.
+
+    Returns
+    -------
+    pathlib.Path
+        Its folder (``.`` for a bare name).
+
+    Raises
+    ------
+    OutputPathError
+        The folder does not exist, or ``target`` is a folder.
+    """
     target = Path(target)
     folder = target.parent if str(target.parent) else Path(".")
     if target.is_dir():
@@ -62,6 +77,16 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     ``-o tmp``). On success the file is fsync'ed and renamed onto ``path``; on any exception it is removed and
     ``path`` is untouched. A symbolic link at ``path`` is written through (its target is replaced); a pipe or a
     device (``/dev/stdout``) is written in place.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to write.
+
+    Yields
+    ------
+    pathlib.Path
+        The temporary file to write (``path`` itself for a pipe or a device).
 
     Raises
     ------
@@ -96,13 +121,29 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
 
 
 def _umask() -> int:
+    """The process's file-creation mask (read without changing it)."""
     mask = os.umask(0)
     os.umask(mask)
     return mask
 
 
 def atomic_write(path: str | os.PathLike[str], data: str | bytes, *, encoding: str = "utf-8") -> Path:
-    """Write ``data`` (text in ``encoding``, or bytes) to ``path`` atomically (see :func:`atomic_path`)."""
+    """Write ``data`` to ``path`` atomically (:func:`atomic_path`).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to write.
+    data : str or bytes
+        The content.
+    encoding : str
+        Encoding of text ``data``.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     payload = data.encode(encoding) if isinstance(data, str) else bytes(data)
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:
@@ -111,7 +152,17 @@ def atomic_write(path: str | os.PathLike[str], data: str | bytes, *, encoding: s
 
 
 def ensure_folder(path: str | os.PathLike[str]) -> Path:
-    """Create the output folder ``path`` itself if needed (never its parents); return it.
+    """Create the output folder ``path`` itself if needed (never its parents).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The folder.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder.
 
     Raises
     ------
@@ -134,12 +185,14 @@ _CHUNK_BYTES = 1 << 20
 
 
 def _open_input(p: str, what: str):
+    """``p`` opened for binary reading (through gzip for a ``.gz`` name); a folder is refused."""
     if os.path.isdir(p):
         raise InputFileError(f"{p}: is a folder; expected a {what}")
     return gzip.open(p, "rb") if p.endswith(".gz") else open(p, "rb")
 
 
 def _too_large(p: str, what: str, max_bytes: int) -> InputFileError:
+    """The error for a file larger than ``max_bytes``."""
     return InputFileError(f"{p}: more than {max_bytes / 2**20:g} MiB; a {what} is far smaller (is this the right "
                           "file?)")
 
@@ -147,6 +200,19 @@ def _too_large(p: str, what: str, max_bytes: int) -> InputFileError:
 def read_bytes(path: str | os.PathLike[str], *, what: str = "file", max_bytes: int = MAX_INPUT_BYTES) -> bytes:
     """The bytes of ``path`` (decompressed for a ``.gz`` name), at most ``max_bytes``: an endless stream is cut
     and refused, not read whole.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    what : str
+        What the file should be, for the messages (e.g. ``'UI-PRMD angle file'``).
+    max_bytes : int
+        Largest size read [bytes] (default :data:`MAX_INPUT_BYTES`).
+
+    Returns
+    -------
+    bytes
 
     Raises
     ------
@@ -169,6 +235,19 @@ def read_bytes(path: str | os.PathLike[str], *, what: str = "file", max_bytes: i
 def read_text(path: str | os.PathLike[str], *, what: str = "file", max_bytes: int = MAX_INPUT_BYTES) -> str:
     """The text of ``path`` (UTF-8, a byte-order mark stripped), read in chunks: binary data (a NUL byte), a
     byte that is not UTF-8 or more than ``max_bytes`` stop the reading at the chunk that shows it.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    what : str
+        What the file should be, for the messages (e.g. ``'UI-PRMD angle file'``).
+    max_bytes : int
+        Largest size read [bytes] (default :data:`MAX_INPUT_BYTES`).
+
+    Returns
+    -------
+    str
 
     Raises
     ------
@@ -207,6 +286,20 @@ def read_text(path: str | os.PathLike[str], *, what: str = "file", max_bytes: in
 def load_json(path: str | os.PathLike[str], *, what: str = "JSON file", max_bytes: int = MAX_INPUT_BYTES):
     """The JSON value in ``path``, read as :func:`read_text`; NaN/Infinity and deep nesting are refused.
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    what : str
+        What the file should be, for the messages (e.g. ``'UI-PRMD angle file'``).
+    max_bytes : int
+        Largest size read [bytes] (default :data:`MAX_INPUT_BYTES`).
+
+    Returns
+    -------
+    object
+        The decoded value (dict, list, str, number, bool or None).
+
     Raises
     ------
     FileNotFoundError
@@ -219,6 +312,7 @@ def load_json(path: str | os.PathLike[str], *, what: str = "JSON file", max_byte
     text = read_text(p, what=what, max_bytes=max_bytes)
 
     def no_constant(name: str):
+        """Refuse NaN, Infinity and -Infinity."""
         raise InputFileError(f"{p}: {name} in the {what}; every number must be finite")
 
     try:
@@ -231,7 +325,18 @@ def load_json(path: str | os.PathLike[str], *, what: str = "JSON file", max_byte
 
 
 def same_file(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
-    """Whether ``a`` and ``b`` are one file (the same path, a hard link or a symbolic link to it)."""
+    """Whether ``a`` and ``b`` are one file (the same path, a hard link or a symbolic link to it).
+
+    Parameters
+    ----------
+    a, b : str or os.PathLike
+        The two paths.
+
+    Returns
+    -------
+    bool
+        False when either does not exist.
+    """
     try:
         return os.path.samefile(a, b)
     except OSError:  # one of them does not exist (yet): then they are not one file
@@ -241,8 +346,17 @@ def same_file(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
 def refuse_overwriting(outputs: Iterable[tuple[str, object]], inputs: Iterable[tuple[str, object]]) -> None:
     """Raise :class:`OutputPathError` when an output is one of the inputs.
 
-    ``outputs`` and ``inputs`` are ``(label, path)`` pairs; the labels (e.g. ``"-o"``, ``"MODEL"``) name them in
-    the message. ``None`` paths are skipped.
+    Parameters
+    ----------
+    outputs : iterable of (str, path or None)
+        ``(label, path)`` pairs of the files to write; the labels (e.g. ``"-o"``) name them in the message.
+    inputs : iterable of (str, path or None)
+        ``(label, path)`` pairs of the files read (e.g. ``"MODEL"``). ``None`` paths are skipped.
+
+    Raises
+    ------
+    OutputPathError
+        An output is one of the inputs.
     """
     ins = [(label, p) for label, p in inputs if p is not None]
     for out_label, out in outputs:

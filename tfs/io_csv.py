@@ -58,7 +58,18 @@ class Table:
     values: np.ndarray
 
     def line_of(self, row: int) -> int:
-        """File line number (1-based) of data row ``row`` (0-based)."""
+        """File line number (1-based) of data row ``row`` (0-based).
+
+        Parameters
+        ----------
+        row : int
+            Index of the data row.
+
+        Returns
+        -------
+        int
+            The line in the file (the header is line 1).
+        """
         return row + 2
 
 

@@ -37,5 +37,16 @@ def check_side(side: str | None, where: str) -> str | None:
 
 
 def canonical_arm(side: str) -> tuple[str, ...]:
-    """The four canonical arm DOFs of ``side`` (:data:`~tfs.recording.ARM_DOFS_RIGHT` or ``..._LEFT``)."""
+    """The four canonical arm DOFs of ``side``.
+
+    Parameters
+    ----------
+    side : str
+        ``'R'`` or ``'L'``.
+
+    Returns
+    -------
+    tuple of str
+        :data:`~tfs.recording.ARM_DOFS_RIGHT` or :data:`~tfs.recording.ARM_DOFS_LEFT`.
+    """
     return ARM_DOFS_RIGHT if side == "R" else ARM_DOFS_LEFT

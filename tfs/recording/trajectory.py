@@ -195,10 +195,27 @@ class Recording:
         return np.rad2deg(self.angles_rad)
 
     def column(self, name: str) -> np.ndarray:
-        """Angles [rad] of one joint, shape (n_samples,) (read-only view)."""
+        """Angles [rad] of one joint.
+
+        Parameters
+        ----------
+        name : str
+            The joint.
+
+        Returns
+        -------
+        ndarray, shape (n_samples,)
+            A read-only view.
+
+        Raises
+        ------
+        RecordingError
+            No joint of that name.
+        """
         return self.angles_rad[:, self._index(name)]
 
     def _index(self, name: str) -> int:
+        """Column of joint ``name``, or :class:`RecordingError` listing the joints."""
         try:
             return self.joint_names.index(name)
         except ValueError:
@@ -214,6 +231,11 @@ class Recording:
         ----------
         joint_names : sequence of str
             Names to keep (each at most once).
+
+        Returns
+        -------
+        Recording
+            Same times, source, notes and info.
 
         Raises
         ------

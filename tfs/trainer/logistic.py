@@ -81,11 +81,13 @@ def fit_logistic(X, y, l2: float) -> LogisticFit:
     r[-1] = INTERCEPT_RIDGE
 
     def objective(beta):
+        """f and its gradient."""
         eta = Xa @ beta
         f = float(np.sum(np.logaddexp(0.0, eta) - y * eta) + 0.5 * np.sum(r * beta * beta))
         return f, Xa.T @ (expit(eta) - y) + r * beta
 
     def hessian_product(beta, v):
+        """The Hessian of f at ``beta`` times ``v``."""
         pr = expit(Xa @ beta)
         return Xa.T @ ((pr * (1.0 - pr)) * (Xa @ v)) + r * v
 

@@ -105,6 +105,7 @@ def trajectory_rmse(recording, references: Sequence, *, n_grid: int = 101) -> fl
         The smallest RMSE over the references [rad].
     """
     def norm(r):
+        """The angles of ``r`` on ``n_grid`` points of normalised time."""
         Q = np.asarray(r.select(recording.joint_names).angles_rad if r is not recording else r.angles_rad)
         x = np.linspace(0, 1, Q.shape[0])
         xs = np.linspace(0, 1, n_grid)

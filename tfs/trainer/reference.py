@@ -280,6 +280,7 @@ def make_reference(correct: Sequence, *, incorrect: Sequence = (), name: str | N
     floors = dict(SPREAD_FLOORS, heading=HEADING_FLOOR)
 
     def stats(FF):
+        """Mean and floored spread per feature group of the features ``FF`` (read-only)."""
         V = [f.vector(settings) for f in FF]
         mean = {g: np.mean([v[g] for v in V], axis=0) for g in floors}
         spread = {g: np.maximum(np.std([v[g] for v in V], axis=0), floors[g]) for g in floors}

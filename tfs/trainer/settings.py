@@ -64,7 +64,22 @@ class TrainerSettings:
 
     @classmethod
     def from_dict(cls, data: dict) -> "TrainerSettings":
-        """Settings from a JSON object; unknown keys raise :class:`TrainerError`."""
+        """Settings from a JSON object (:meth:`to_dict`).
+
+        Parameters
+        ----------
+        data : dict
+            Field name to value; missing fields keep their defaults.
+
+        Returns
+        -------
+        TrainerSettings
+
+        Raises
+        ------
+        TrainerError
+            Not an object, an unknown key, or a value out of range.
+        """
         return cls(**settings_kwargs(cls, data, what="trainer setting", error=TrainerError))
 
 
