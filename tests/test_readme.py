@@ -4,7 +4,7 @@ import re
 
 import pytest
 
-from conftest import PROJECT_ROOT
+from tests.support import PROJECT_ROOT
 
 BLOCKS = re.findall(r"```python\n(.*?)```", (PROJECT_ROOT / "README.md").read_text(), flags=re.S)
 

@@ -217,21 +217,17 @@ SUBSET_STRIDE = 20  # every 20th of the ~720 benchmark recordings: all tasks and
 
 
 @pytest.fixture(scope="module")
-def subset_errors():
+def subset_errors(shared_data):
     """Relative RMSE of every moving DOF of a subset of the real recordings, and the failures (no timing).
 
     The acceptance numbers over the whole set are measured by ``bench/fit_models.py``, not here.
     """
     import warnings
 
-    from tests.conftest import SHARED_DATA
-
-    if not SHARED_DATA.is_dir():
-        pytest.skip(f"full datasets not found at {SHARED_DATA}")
     errs, failures = [], []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for k, (rel, rec) in enumerate(iter_arm_recordings(SHARED_DATA)):
+        for k, (rel, rec) in enumerate(iter_arm_recordings(shared_data)):
             if k % SUBSET_STRIDE:
                 continue
             try:
@@ -243,7 +239,7 @@ def subset_errors():
     return np.array(errs), failures
 
 
-def test_real_recordings_fit_without_failure(shared_data, subset_errors):
+def test_real_recordings_fit_without_failure(subset_errors):
     """Every recording of the subset fits; typical DOFs replay within 0.2 % of their range of motion."""
     errs, failures = subset_errors
     assert not failures

@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import example, given, settings
+from hypothesis import example, given
 from hypothesis import strategies as st
+from tests.support import scaled_examples
 
 import tfs.dynamics
 from proofs import Verdict
@@ -15,7 +16,7 @@ from proofs.pieces import (PieceSystem, _structure, decide_blocked, decide_compu
                            fit_piece_proved, structure_obligation)
 from tfs.params import PAPER, SERVO_GAINS, TFSParams
 from tfs.stepper import reference_rollout
-from strategies import finite, fitted_pieces
+from tests.strategies import finite, fitted_pieces
 
 COUNTEREXAMPLE = dict(w=np.array([5.0, -4.0]), params=TFSParams(n_primitives=2, tau_min=15.0, tau_max=150.0), G=1.0)
 
@@ -46,7 +47,6 @@ def test_characteristic_polynomials_match_the_matrices(alpha):
 
 
 @given(roots=st.lists(st.tuples(st.floats(-5, 5, **finite), st.floats(0, 5, **finite)), min_size=1, max_size=6))
-@settings(max_examples=40)
 def test_routh_counts_right_half_plane_roots(roots):
     poly = np.array([1.0])
     for re, im in roots:
@@ -94,7 +94,7 @@ KICK_REL = 1e-6
 
 @given(piece=fitted_pieces(), hold=st.floats(-0.5, 0.5, **finite))
 @example(piece=(PAPER, 1.0, np.full(20, 0.05), 0.0), hold=0.2)
-@settings(max_examples=8, deadline=None)
+@scaled_examples(0.13)  # each example decides a piece exactly and simulates it
 def test_proved_pieces_settle_held_anywhere_and_refuted_witnesses_do_not(piece, hold):
     """theta_R != theta: the robot held at an angle of the interval. From a kick off footnote 1's equilibrium
     (x_i = (beta G + mu h) / (beta + mu sum w)) a PROVED piece settles back (within 12 of its slowest time

@@ -5,13 +5,12 @@ import re
 import numpy as np
 import pytest
 from hypothesis import example, given, strategies as st
+from tests.support import ATOL_SAME_MATH
 
 from tfs.datasets import bundled, load_recording
 from tfs.model import MovementModel, Piece, Segment, fit_model
 from tfs.params import PAPER
 from tfs.replay import DEFAULT_TOLERANCE_RAD, Planner, ReplayError, relative_rmse, replay, shape_correlation
-
-ATOL_SAME_MATH = 1e-12  # one stepping code, two drivers (compiled chunks vs per-tick planner)
 
 
 @pytest.fixture(scope="module")

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.support import PROJECT_ROOT
 
 from tfs.datasets import (
     BUNDLED,
@@ -34,7 +35,7 @@ UE_ADL_HEADER = (
     "Shoulder internal-external rotation,elbow flexion-extension,forearm pronation-supination,"
     "wrist flexion-extension,wrist radial-ulnar deviation"
 )
-DATA_README = Path(__file__).resolve().parents[1] / "tfs" / "data" / "README.md"
+DATA_README = PROJECT_ROOT / "tfs" / "data" / "README.md"
 
 
 # --- bundled files (always available) ---------------------------------------------------------------------------

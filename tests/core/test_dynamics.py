@@ -4,11 +4,10 @@ import casadi as ca
 import numpy as np
 from hypothesis import example, given
 from hypothesis import strategies as st
+from tests.support import ATOL_SAME_MATH
 
 from tfs import PAPER, dynamics
-from strategies import goals, primitive_states, weights_sum_one
-
-ATOL_SAME_MATH = 1e-12  # one expression evaluated through two code paths
+from tests.strategies import goals, primitive_states, weights_sum_one
 
 
 @given(G=goals, w=weights_sum_one(), state=primitive_states(), theta_R=st.floats(-2, 2))

@@ -1,12 +1,13 @@
 """Property-based checks of the paper's claims on the running code (the paper's parameters always an example)."""
 
 import numpy as np
-from hypothesis import example, given, settings
+from hypothesis import example, given
 from hypothesis import strategies as st
+from tests.support import scaled_examples
 
 from tfs import PAPER, dynamics
 from tfs.stepper import Stepper
-from strategies import goals, params_sets, primitive_states, weights_sum_one
+from tests.strategies import goals, params_sets, primitive_states, weights_sum_one
 
 RATE_HZ = 100.0  # coarse on purpose: the stepper must hold at the data rate
 
@@ -48,7 +49,7 @@ def test_mixture_converges_to_goal(G, w, state):
 
 @given(params=params_sets, G=goals, data=st.data())
 @example(params=PAPER, G=1.0, data=None)
-@settings(max_examples=25)
+@scaled_examples(0.4)
 def test_lyapunov_function_never_increases_along_the_stepper(params, G, data):
     """Eq. (5) along a computed trajectory of each primitive: V_{k+1} <= V_k up to round-off."""
     N = params.n_primitives

@@ -4,19 +4,20 @@ solution (cvodes) wherever the solution itself is well conditioned."""
 import math
 
 import numpy as np
-from hypothesis import assume, example, given, settings
+from hypothesis import assume, example, given
 from hypothesis import strategies as st
+from tests.support import scaled_examples
 
 from tfs import PAPER
 from tfs.stepper import Stepper, StepperError, reference_rollout
 from proofs.tier2 import weights_locally_stable
-from strategies import finite, fitted_pieces
+from tests.strategies import finite, fitted_pieces
 
 ROBOT_RATE_HZ = 420.0
 
 RTOL_REFERENCE = 2e-3
 """Stepper against cvodes (rtol 1e-10) over the first second, relative to 1 + the largest |theta|: the stepper's
-local tolerance is 1e-7 rad per step (error below 1e-6 rad on pieces that run free, tests/test_stepper.py), but a
+local tolerance is 1e-7 rad per step (error below 1e-6 rad on pieces that run free, tests/core/test_stepper.py), but a
 piece with signed weights held by a blocked robot can swing far from its goal and amplify every step's error
 (the second example: G = 1e-4 rad swings to -0.26 rad, 7e-5 rad apart at 0.5 s, 1e-3 rad at 1 s; with a local
 tolerance of 1e-9 the two agree to 1e-6 rad, so it is the conditioning, not a wrong solution)."""
@@ -37,7 +38,7 @@ refuse with a StepperError, never return inf or NaN, and a comparison with anoth
 @example(piece=(PAPER, 1.0, np.full(20, 0.05), 0.0), hold=0.0, hold_s=9.0)
 @example(piece=(PAPER.__class__(eps=2.1e-7), 1e-4, np.r_[np.full(10, 3.25), np.full(10, -3.15)], 0.0), hold=0.0,
          hold_s=14.0)
-@settings(max_examples=30)
+@scaled_examples(0.5)  # each example steps a piece for up to minutes of held time
 def test_held_robot_stays_finite_and_converged(piece, hold, hold_s):
     """The robot held at any angle (theta_R constant, displacement coordinates) for any time, at the robot's rate
     with one call per period: finite throughout, and the converged solution while it is well conditioned."""
@@ -64,7 +65,7 @@ def test_held_robot_stays_finite_and_converged(piece, hold, hold_s):
 
 
 @given(piece=fitted_pieces(), amp=st.floats(0.0, 0.5, **finite), freq_hz=st.floats(0.1, 5.0, **finite))
-@settings(max_examples=20)
+@scaled_examples(1 / 3)
 def test_moving_robot_stays_finite(piece, amp, freq_hz):
     """theta_R that wanders around the plan (a robot that tracks badly), held over each period: finite."""
     params, G, w, v0 = piece

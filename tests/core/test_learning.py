@@ -2,8 +2,9 @@
 
 import numpy as np
 import pytest
-from hypothesis import example, given, settings
+from hypothesis import example, given
 from hypothesis import strategies as st
+from tests.support import scaled_examples
 
 from tfs import PAPER
 from tfs.learning import (LearningError, RecursiveLeastSquares, fit_constrained, primitive_regressors,
@@ -28,7 +29,7 @@ def test_constrained_fit_is_the_kkt_solution():
 
 @given(seed=st.integers(0, 2**32 - 1), forgetting=st.just(1.0))
 @example(seed=0, forgetting=1.0)
-@settings(max_examples=15)
+@scaled_examples(0.25)
 def test_rls_equals_constrained_batch_on_stationary_data(seed, forgetting):
     rng = np.random.default_rng(seed)
     T, N = 150, 6
@@ -86,7 +87,7 @@ def test_fit_reproduces_a_smooth_reach():
 
 @given(offset=st.floats(-3, 3, allow_nan=False))
 @example(offset=0.0)
-@settings(max_examples=10)
+@scaled_examples(1 / 6)  # each example fits a primitive
 def test_fit_is_invariant_under_translation_of_the_recording(offset):
     theta = _minimum_jerk(T_s=1.3, a=-0.4, b=0.9)
     a = MovementPrimitive.fit(theta, rate_hz=100)

@@ -8,6 +8,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pinocchio as pin
 import pytest
+from tests.support import ATOL_RIGID_BODY_PATHS
 
 from robots.body import body_links, body_urdf, load_body, write_body_urdf
 from robots.control import (HoldPlanner, Push, TimeIndexedPlanner, TorqueSaturationWarning, external_forces,
@@ -16,7 +17,6 @@ from robots.joint_map import CANONICAL_DOFS, JOINT_MAP_DIR, identity_joint_map, 
     load_joint_map
 from robots.models import ROBOTS, RobotError, available_robots, load_robot
 
-ATOL_SAME_MATH = 1e-9  # one quantity, two code paths (aba(rnea(a)) = a; fext vs J^T F)
 RIGHT_ARM = ("right_shoulder_flexion", "right_shoulder_abduction", "right_shoulder_rotation", "right_elbow_flexion")
 MAPPED_ROBOTS = sorted(p.stem for p in JOINT_MAP_DIR.glob("*.json"))
 
@@ -236,7 +236,7 @@ def test_skipping_redundant_aba_changes_nothing(human, arm):
     kw = dict(duration_s=0.5, q0=q0)
     fast = simulate(human, jm, TimeIndexedPlanner(theta, theta_d, theta_dd), **kw)
     slow = simulate(human, jm, TimeIndexedPlanner(theta, theta_d, theta_dd), skip_redundant_aba=False, **kw)
-    np.testing.assert_allclose(fast.q, slow.q, atol=ATOL_SAME_MATH)
+    np.testing.assert_allclose(fast.q, slow.q, atol=ATOL_RIGID_BODY_PATHS)
 
 
 def test_push_fext_equals_jacobian_transpose(human):
@@ -249,7 +249,7 @@ def test_push_fext_equals_jacobian_transpose(human):
     qdd_fext = pin.aba(model, data, q, v, tau, external_forces(human, q, [push], 0.5))
     J = pin.computeFrameJacobian(model, data, q, human.frame_id("right_hand"), pin.LOCAL_WORLD_ALIGNED)
     qdd_jt = pin.aba(model, data, q, v, tau + J[:3].T @ push.force_n)
-    np.testing.assert_allclose(qdd_fext, qdd_jt, atol=ATOL_SAME_MATH)
+    np.testing.assert_allclose(qdd_fext, qdd_jt, atol=ATOL_RIGID_BODY_PATHS)
     # outside the window: no force
     qdd_none = pin.aba(model, data, q, v, tau, external_forces(human, q, [push], 1.5))
     np.testing.assert_allclose(qdd_none, pin.aba(model, data, q, v, tau), atol=1e-12)
