@@ -68,3 +68,44 @@ def fitted_pieces(draw, n: int = PAPER.n_primitives, max_weight_l1: float = 64.0
     w -= (w.sum() - 1.0) / n
     v0 = draw(st.floats(-3.0, 3.0, **finite))
     return params, float(G), w, float(v0)
+
+
+@st.composite
+def movement_models(draw, n_dofs=st.integers(1, 3), n_segments=st.integers(1, 3), max_pieces=st.integers(1, 3),
+                    rate_hz: float = 100.0):
+    """Movement models at ``rate_hz`` [Hz] built from drawn values (so that hypothesis can shrink them).
+
+    Each segment lasts 20 to 149 samples and moves some DOFs (others keep G = 0); each DOF's segment is cut into up
+    to ``max_pieces`` pieces at drawn samples, with drawn sub-goals [rad] and signed weights of sum 1.
+    ``n_dofs``, ``n_segments`` and ``max_pieces`` are strategies of integers.
+    """
+    from tfs.model import MovementModel, Piece, Segment
+
+    n_dofs, n_segments, max_pieces = draw(n_dofs), draw(n_segments), draw(max_pieces)
+    N = PAPER.n_primitives
+    floats_in = lambda lo, hi: st.floats(lo, hi, **finite)  # noqa: E731
+    start = np.array(draw(st.lists(floats_in(-1.0, 1.0), min_size=n_dofs, max_size=n_dofs)))
+    t, segs, prev = 0.0, [], start
+    for _ in range(n_segments):
+        n_samp = draw(st.integers(20, 149))
+        dur = n_samp / rate_hz
+        moves = draw(st.lists(st.one_of(st.just(0.0), floats_in(-1.5, 1.5)), min_size=n_dofs, max_size=n_dofs))
+        goal = prev + np.array(moves)
+        pieces = []
+        for d in range(n_dofs):
+            k = draw(st.integers(1, max_pieces))
+            cuts = sorted(draw(st.lists(st.integers(1, n_samp - 1), min_size=k - 1, max_size=k - 1, unique=True)))
+            edges = np.r_[0, cuts, n_samp]
+            sub = [prev[d] + draw(floats_in(-0.9, 0.9)) for _ in range(edges.size - 2)] + [goal[d]]
+            plist = []
+            for j in range(edges.size - 1):
+                w = draw(weights_sum_one(N, max_abs=1.5))
+                plist.append(Piece(t_start_s=t + edges[j] / rate_hz, duration_s=(edges[j + 1] - edges[j]) / rate_hz,
+                                   goal=float(sub[j]), weights=w, params=PAPER))
+            pieces.append(tuple(plist))
+        segs.append(Segment(t_start_s=t, duration_s=dur, start=prev, goal=goal, pieces=tuple(pieces)))
+        t += dur
+        prev = goal
+    v0 = np.array(draw(st.lists(floats_in(-1.5, 1.5), min_size=n_dofs, max_size=n_dofs)))
+    return MovementModel(joint_names=tuple(f"j{i}" for i in range(n_dofs)), rate_hz=rate_hz, start=start,
+                         start_velocity=v0, segments=tuple(segs))

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from tests.support import scaled_examples
 
 from tfs import PAPER
@@ -27,14 +28,20 @@ def test_constrained_fit_is_the_kkt_solution():
     assert abs(w.sum() - 1.0) < 1e-14
 
 
-@given(seed=st.integers(0, 2**32 - 1), forgetting=st.just(1.0))
-@example(seed=0, forgetting=1.0)
-@scaled_examples(0.25)
-def test_rls_equals_constrained_batch_on_stationary_data(seed, forgetting):
-    rng = np.random.default_rng(seed)
-    T, N = 150, 6
-    Phi = rng.normal(size=(T, N))
-    y = Phi @ rng.dirichlet(np.ones(N)) + 0.01 * rng.normal(size=T)
+RLS_T, RLS_N = 150, 6
+#: Orthogonal regressors (DCT-II columns, each of norm sqrt(T / 2) = 8.7): a drawn perturbation of spectral norm
+#: below 0.25 sqrt(T N) = 7.5 keeps Phi of full rank (Weyl), so the batch and the recursive fits are both defined.
+_DCT = np.cos(np.pi * np.outer(np.arange(RLS_T) + 0.5, np.arange(RLS_N) + 0.5) / RLS_T)
+
+
+@given(perturbation=arrays(np.float64, (RLS_T, RLS_N), elements=st.floats(-0.25, 0.25)),
+       true_w=arrays(np.float64, RLS_N, elements=st.floats(0.01, 1.0)),
+       noise=arrays(np.float64, RLS_T, elements=st.floats(-0.01, 0.01)), forgetting=st.just(1.0))
+@example(perturbation=np.zeros((RLS_T, RLS_N)), true_w=np.ones(RLS_N), noise=np.zeros(RLS_T), forgetting=1.0)
+def test_rls_equals_constrained_batch_on_stationary_data(perturbation, true_w, noise, forgetting):
+    Phi = _DCT + perturbation
+    y = Phi @ (true_w / true_w.sum()) + noise
+    N = RLS_N
     delta = 1e-3
     rls = RecursiveLeastSquares(N, forgetting=forgetting, delta=delta).update_many(Phi, y)
     np.testing.assert_allclose(rls.w, fit_constrained(Phi, y, ridge=delta), rtol=1e-8, atol=1e-9)

@@ -5,6 +5,7 @@ import re
 import numpy as np
 import pytest
 from hypothesis import example, given, strategies as st
+from tests.strategies import movement_models
 from tests.support import ATOL_SAME_MATH
 
 from tfs.datasets import bundled, load_recording
@@ -19,7 +20,8 @@ def drinking():
     return rec, fit_model(rec)
 
 
-def _random_model(seed: int, n_dofs: int, n_segments: int, max_pieces: int) -> MovementModel:
+def _seeded_model(seed: int, n_dofs: int, n_segments: int, max_pieces: int) -> MovementModel:
+    """The random model of the regression examples below (found before the models were drawn by hypothesis)."""
     rng = np.random.default_rng(seed)
     N = PAPER.n_primitives
     rate = 100.0
@@ -49,17 +51,15 @@ def _random_model(seed: int, n_dofs: int, n_segments: int, max_pieces: int) -> M
                          start_velocity=rng.normal(0, 0.5, n_dofs), segments=tuple(segs))
 
 
-@given(seed=st.integers(0, 2**31 - 1), n_dofs=st.integers(1, 3), n_segments=st.integers(1, 3),
-       max_pieces=st.integers(1, 3), policy=st.sampled_from(["timed", "triggered"]))
-@example(seed=0, n_dofs=2, n_segments=2, max_pieces=2, policy="timed")
-@example(seed=35789, n_dofs=1, n_segments=3, max_pieces=3, policy="triggered")
-def test_theta_and_theta_dot_continuous_at_every_switch(seed, n_dofs, n_segments, max_pieces, policy):
-    m = _random_model(seed, n_dofs, n_segments, max_pieces)
+@given(m=movement_models(), policy=st.sampled_from(["timed", "triggered"]))
+@example(m=_seeded_model(0, n_dofs=2, n_segments=2, max_pieces=2), policy="timed")
+@example(m=_seeded_model(35789, n_dofs=1, n_segments=3, max_pieces=3), policy="triggered")
+def test_theta_and_theta_dot_continuous_at_every_switch(m, policy):
     plan = replay(m, policy=policy, rate_hz=100.0, duration_s=m.duration_s if policy == "timed" else None)
     assert np.all(np.isfinite(plan.theta)) and np.all(np.isfinite(plan.theta_dot))
     h = 1.0 / 100.0
-    # theta'' right after a switch is the new piece's field, stiff: it can peak between two 100 Hz samples (seed
-    # 35789: 17.6 and 7.0 rad/s^2 at the samples, above 57 in between), so its range over a period is taken from
+    # theta'' right after a switch is the new piece's field, stiff: it can peak between two 100 Hz samples (second
+    # example: 17.6 and 7.0 rad/s^2 at the samples, above 57 in between), so its range over a period is taken from
     # the same plan replayed 8x finer
     # the same plan 8x finer, around the switch and around the fine plan's nearest switch of the DOF (the triggered
     # policy's switch instants depend on the rate)
@@ -81,10 +81,9 @@ def test_theta_and_theta_dot_continuous_at_every_switch(seed, n_dofs, n_segments
             assert dv <= h * acc * 2 + 1e-9
 
 
-@given(seed=st.integers(0, 2**31 - 1))
-def test_switch_keeps_plan_state_exactly(seed):
+@given(m=movement_models(n_dofs=st.just(2), n_segments=st.just(2), max_pieces=st.just(3)))
+def test_switch_keeps_plan_state_exactly(m):
     """At the switch instant itself the planner's theta and theta' are unchanged (sum w = 1), on and off the grid."""
-    m = _random_model(seed, 2, 2, 3)
     for rate in (100.0, 420.0):
         p = Planner(m, rate_hz=rate)
         seen = []

@@ -7,6 +7,7 @@ import logging
 import numpy as np
 import pytest
 from hypothesis import example, given, strategies as st
+from hypothesis.extra.numpy import arrays
 
 from robots.drake_check import compare_inverse_dynamics, drake_available
 from robots.models import available_robots, load_robot
@@ -24,17 +25,22 @@ def _robot(name):
     return _ROBOTS[name]
 
 
+MAX_DOFS = 64  # more than any bundled robot (romeo: 55); each robot reads the first nq / nv entries
+
+
 @pytest.mark.parametrize("name", available_robots())
-@given(seed=st.integers(0, 2**32 - 1))
-@example(seed=0)
-def test_inverse_dynamics_agree(name, seed):
+@given(u=arrays(np.float64, MAX_DOFS, elements=st.floats(0.0, 1.0)),
+       qd=arrays(np.float64, MAX_DOFS, elements=st.floats(-3.0, 3.0)),
+       qdd=arrays(np.float64, MAX_DOFS, elements=st.floats(-10.0, 10.0)))
+@example(u=np.full(MAX_DOFS, 0.5), qd=np.ones(MAX_DOFS), qdd=-np.ones(MAX_DOFS))
+def test_inverse_dynamics_agree(name, u, qd, qdd):
+    """At a configuration inside the joint limits (u in [0, 1] between them) and any velocity, acceleration."""
     robot = _robot(name)
-    rng = np.random.default_rng(seed)
     lo = np.maximum(robot.lower_limits, -np.pi)
     hi = np.minimum(robot.upper_limits, np.pi)
-    q = rng.uniform(lo, hi)
-    qd = rng.uniform(-3, 3, robot.nv)
-    qdd = rng.uniform(-10, 10, robot.nv)
+    assert lo.size <= MAX_DOFS and robot.nv <= MAX_DOFS
+    q = lo + u[:lo.size] * (hi - lo)
+    qd, qdd = qd[:robot.nv], qdd[:robot.nv]
     c = compare_inverse_dynamics(robot, q, qd, qdd)
     assert c.max_abs_diff_nm <= RTOL_TWO_CODES * max(1.0, c.max_abs_tau_nm)
 
