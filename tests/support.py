@@ -41,3 +41,37 @@ def scaled_examples(fraction: float) -> settings:
         The active profile's settings with ``max_examples`` scaled.
     """
     return settings(max_examples=max(1, round(fraction * settings.default.max_examples)))
+
+
+def assert_plot_drawn(path, *, min_pixels: tuple[int, int] = (300, 300), min_ink: float = 0.01,
+                      max_ink: float = 0.9, min_coloured: float = 1e-3):
+    """Decode a written PNG and check that something was drawn on it; return the pixels.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The PNG file.
+    min_pixels : tuple of int
+        Least (height, width) [px].
+    min_ink, max_ink : float
+        Bounds on the share of pixels that are not the white background (a blank image has none, an image
+        filled by one colour nearly all).
+    min_coloured : float
+        Least share of coloured pixels (the data curves; axes, ticks and text are black or grey).
+
+    Returns
+    -------
+    numpy.ndarray
+        The image, shape (height, width, channels), values in [0, 1].
+    """
+    import matplotlib.image as mpimg
+    import numpy as np
+
+    img = mpimg.imread(path)
+    assert img.ndim == 3 and img.shape[0] >= min_pixels[0] and img.shape[1] >= min_pixels[1], img.shape
+    rgb = img[..., :3]
+    ink = float(np.mean(np.any(rgb < 0.95, axis=-1)))
+    assert min_ink <= ink <= max_ink, f"{path}: {ink:.1%} of the pixels are drawn"
+    coloured = float(np.mean(rgb.max(axis=-1) - rgb.min(axis=-1) > 0.2))
+    assert coloured >= min_coloured, f"{path}: {coloured:.2%} of the pixels are coloured"
+    return img

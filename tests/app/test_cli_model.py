@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from tests.support import assert_plot_drawn
 
 from tfs_cli.main import main
 from tfs.datasets import bundled, load_recording
@@ -90,7 +91,7 @@ def test_figure5_from_a_real_drinking_trial(tmp_path):
 
     fig = figure5(tmp_path / "fig5.png")
     assert fig.path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert fig.path.stat().st_size > 20_000
+    assert_plot_drawn(fig.path)
     assert len(fig.model.segments) == 4
     assert np.all(fig.relative_rmse < 0.005)
 

@@ -1,7 +1,8 @@
-"""Figures 1-3 of the paper, reproduced: the numbers behind each plot are checked, and the PNGs are written."""
+"""Figures 1-3 of the paper, reproduced: the numbers behind each plot are checked, and the PNGs are drawn."""
 
 import numpy as np
 import pytest
+from tests.support import assert_plot_drawn
 
 from tfs.datasets import bundled, load_recording
 from tfs.figures import (figure1_data, figure2_data, figure3_data, plot_figure1, plot_figure2, plot_figure3)
@@ -20,7 +21,7 @@ def test_figure1_bell_shaped_velocities_peak_later_as_tau_falls(tmp_path):
         assert np.all(np.diff(f.v[: k + 1, i]) >= -1e-12)
         assert np.all(np.diff(f.v[k:, i]) <= 1e-3)
     assert np.max(f.x) < 1 + 4e-4 and np.all(np.abs(f.x[-1] - 1) < 1e-3)
-    assert plot_figure1(f, tmp_path / "fig1.png").stat().st_size > 10_000
+    assert_plot_drawn(plot_figure1(f, tmp_path / "fig1.png"))
 
 
 def test_figure2_fits_a_real_elbow_reach(tmp_path):
@@ -30,7 +31,7 @@ def test_figure2_fits_a_real_elbow_reach(tmp_path):
     f = figure2_data(elbow, rate_hz=rec.rate_hz, label="right elbow, UE-ADL reach forward")
     assert f.relative_rmse <= 0.005
     assert abs(f.primitive.weights.sum() - 1) < 1e-12
-    assert plot_figure2(f, tmp_path / "fig2.png").stat().st_size > 10_000
+    assert_plot_drawn(plot_figure2(f, tmp_path / "fig2.png"))
 
 
 def test_figure3_plan_slows_then_returns_and_reaches_goal(tmp_path):
@@ -45,7 +46,7 @@ def test_figure3_plan_slows_then_returns_and_reaches_goal(tmp_path):
     assert np.max(np.abs(p[late] - u[late])) < 1e-3  # back on the unperturbed trajectory
     assert abs(p[-1] - f.goal_rad) < 1e-3
     np.testing.assert_array_equal(p[t <= 0.5], u[t <= 0.5])  # identical before the perturbation
-    assert plot_figure3(f, tmp_path / "fig3.png").stat().st_size > 10_000
+    assert_plot_drawn(plot_figure3(f, tmp_path / "fig3.png"))
 
 
 @pytest.mark.parametrize("G", [-1.0, 0.3])

@@ -5,6 +5,7 @@ import warnings
 
 import numpy as np
 import pytest
+from tests.support import assert_plot_drawn
 
 from tfs import trainer as T
 from tfs_cli.main import main
@@ -74,7 +75,7 @@ def test_json_shape(recs, tmp_path, capsys):
     assert 0 <= out["score"] <= 100
     assert set(out["per_dof"]) == set(c.joint_names)
     assert len(out["per_segment"]) == 2 and all("text" in d for d in out["deviations"])
-    assert png.stat().st_size > 1000
+    assert_plot_drawn(png)
     loaded = T.load_reference(ref_path)
     assert T.compare(loaded, c).score == pytest.approx(100.0, abs=1e-6)
 
