@@ -5,6 +5,7 @@ import html.parser
 import re
 
 import pytest
+from tests.support import assert_plot_drawn
 
 from tfs_cli.demo import DemoSettings, OutputExistsError, run_demo, run_report
 
@@ -63,13 +64,14 @@ def test_html_is_self_contained_with_every_image(quick_report):
         assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_markdown_twin_references_existing_images(quick_report):
+def test_markdown_twin_references_existing_drawn_images(quick_report):
     out, _, _ = quick_report
     md = (out / "report.md").read_text()
     refs = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
     assert sorted(p.split("/")[-1] for p in refs) == sorted(EXPECTED_FIGURES)
     for ref in refs:
         assert (out / ref).is_file()
+        assert_plot_drawn(out / ref)
 
 
 def test_report_states_the_numbers_of_the_run(quick_report):
