@@ -25,6 +25,15 @@ ATOL_SAME_MATH = 1e-12
 #: tens of products along the kinematic tree, so the round-off is that of a long chain, not of one expression.
 ATOL_RIGID_BODY_PATHS = 1e-9
 
+#: theta and theta' across a switch of piece (the new piece starts at x_i = 0 with every v_i = theta', sum w = 1):
+#: theta is re-expressed in the new piece's coordinates (round-off only); theta' = sum w_i v_i sums N terms of the
+#: plan's speed (relative to max(1, |theta'|)).
+ATOL_SWITCH_THETA = 1e-12
+ATOL_SWITCH_THETA_DOT = 1e-9
+
+#: Weights of sum 1 as fits and the strategies make them: the round-off of a sum of N terms.
+ATOL_SUM_W = 1e-12
+
 
 def scaled_examples(fraction: float) -> settings:
     """Hypothesis settings running a fraction of the active profile's ``max_examples`` (at least 1).

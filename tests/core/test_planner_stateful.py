@@ -16,14 +16,12 @@ import pytest
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
 from tests.strategies import finite, movement_models
+from tests.support import ATOL_SUM_W, ATOL_SWITCH_THETA, ATOL_SWITCH_THETA_DOT
 
 from tfs.replay import POLICIES, Planner
 
 MAX_DOFS = 3  # movement_models draws 1 to 3 DOFs
 LONGEST_PIECE_S = 1.5  # movement_models' segments last at most 149 samples at 100 Hz
-ATOL_SWITCH_THETA = 1e-12  # theta = offset + sum w x, re-expressed in the new piece's coordinates: round-off only
-ATOL_SWITCH_THETA_DOT = 1e-9  # sum w_i v_i with every v_i = theta': round-off of N terms of the plan's speed
-ATOL_SUM_W = 1e-12
 
 one_primitive_per_dof = movement_models(n_segments=st.just(1), max_pieces=st.just(1))
 

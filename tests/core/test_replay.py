@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import example, given, strategies as st
 from tests.strategies import movement_models
-from tests.support import ATOL_SAME_MATH
+from tests.support import ATOL_SAME_MATH, ATOL_SWITCH_THETA, ATOL_SWITCH_THETA_DOT
 
 from tfs.datasets import bundled, load_recording
 from tfs.model import MovementModel, Piece, Segment, fit_model
@@ -99,8 +99,8 @@ def test_switch_keeps_plan_state_exactly(m):
             p.step(None)
         assert seen, "no switch happened"
         for (th0, thd0), (th1, thd1) in seen:
-            assert th1 == pytest.approx(th0, abs=1e-12)
-            assert thd1 == pytest.approx(thd0, abs=1e-9)
+            assert th1 == pytest.approx(th0, abs=ATOL_SWITCH_THETA)
+            assert thd1 == pytest.approx(thd0, abs=ATOL_SWITCH_THETA_DOT)
 
 
 def test_timed_replay_reproduces_the_fit_and_the_planner_agrees(drinking):

@@ -14,14 +14,13 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
 from tests.strategies import finite, fitted_pieces
-from tests.support import ATOL_SAME_MATH
+from tests.support import ATOL_SAME_MATH, ATOL_SUM_W
 
 from tfs.params import PAPER
 from tfs.stepper import Stepper, StepperError
 
 MAX_DOFS = 3
 N = PAPER.n_primitives  # one compiled step for every example (fitted_pieces draws N = 20)
-ATOL_SUM_W = 1e-12
 
 states = arrays(np.float64, (MAX_DOFS, N), elements=st.floats(-0.5, 0.5, **finite))
 holds = st.one_of(st.none(), st.lists(st.floats(-0.5, 0.5, **finite), min_size=MAX_DOFS, max_size=MAX_DOFS))
