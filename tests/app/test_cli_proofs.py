@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 
+import pytest
 
 import proofs
 from tfs_cli.main import main
@@ -35,6 +36,7 @@ def test_cli_params_outside_range(tmp_path, capsys):
     assert data["T0.strict_lyapunov"]["verdict"] == "PROVED"
 
 
+@pytest.mark.slow
 def test_cli_verifies_a_fitted_model(tmp_path, capsys):
     """Every piece of a default fit gets a verdict per case; a blocked-robot refutation names its hold; the exit
     status says whether all were proved."""

@@ -22,6 +22,8 @@ EXPECTED_SECTIONS = [
 EXPECTED_FIGURES = ["figure1.png", "figure2.png", "figure3.png", "figure5.png", "figure6.png", "torques.png",
                     "postures.png", "trainer_comparison.png", "trainer_postures.png", "trainer_angles.png"]
 
+pytestmark = pytest.mark.slow  # the quick demo, built once for the module
+
 
 class _Images(html.parser.HTMLParser):
     def __init__(self):

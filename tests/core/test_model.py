@@ -239,6 +239,7 @@ def subset_errors(shared_data):
     return np.array(errs), failures
 
 
+@pytest.mark.slow
 def test_real_recordings_fit_without_failure(subset_errors):
     """Every recording of the subset fits; typical DOFs replay within 0.2 % of their range of motion."""
     errs, failures = subset_errors
