@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from tfs_cli.main import main
+from tfs.app.main import main
 from tfs.datasets import bundled, load_recording
 from tfs.io_csv import read_csv, write_csv
 from tfs.model import MODEL_VERSION, load_model

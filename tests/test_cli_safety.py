@@ -17,7 +17,7 @@ import pytest
 
 from tfs.datasets import bundled, load_recording
 from tfs.files import TEMP_PREFIX
-from tfs_cli.main import main
+from tfs.app.main import main
 
 RECORDING = "ADL007DR2angles.csv"
 UI_PRMD = "m08_s01_e01_angles.txt.gz"
@@ -207,7 +207,7 @@ def test_a_push_that_throws_the_arm_says_so(work, capsys):
 
 def test_ctrl_c_during_simulate_exits_130_without_traceback(work):
     env = dict(os.environ, PYTHONPATH=os.getcwd())
-    proc = subprocess.Popen([sys.executable, "-m", "tfs_cli.main", "simulate", str(work / "m.json"), "-o",
+    proc = subprocess.Popen([sys.executable, "-m", "tfs.app.main", "simulate", str(work / "m.json"), "-o",
                              str(work / "o.csv"), "--settle", "300"], stderr=subprocess.PIPE, text=True, env=env,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # as in a terminal
     time.sleep(4.0)  # imports and model loading take ~1.5 s; the simulation of 307 s runs for more than 10 s
@@ -250,7 +250,7 @@ def test_an_unwritable_cache_costs_one_warning_line_not_the_command(work, tmp_pa
     blocker = tmp_path_factory.mktemp("cache") / "afile"
     blocker.write_text("not a folder")
     env = dict(os.environ, PYTHONPATH=os.getcwd(), TFS_CACHE_DIR=str(blocker))
-    out = subprocess.run([sys.executable, "-m", "tfs_cli.main", "rollout", str(work / "m.json"), "-o",
+    out = subprocess.run([sys.executable, "-m", "tfs.app.main", "rollout", str(work / "m.json"), "-o",
                           str(work / "o.csv")], capture_output=True, text=True, env=env, timeout=300)
     assert out.returncode == 0, out.stderr
     assert out.stderr.splitlines() == [f"tfs rollout: warning: the compile cache {blocker} is a file, not a folder; "

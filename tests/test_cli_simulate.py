@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from tfs_cli.main import main
+from tfs.app.main import main
 from tfs.datasets import bundled, load_recording
 from tfs.io_csv import read_table
 from tfs.model import fit_model, save_model

@@ -6,7 +6,7 @@ import re
 
 import pytest
 
-from tfs_cli.demo import DemoSettings, OutputExistsError, run_demo, run_report
+from tfs.app.demo import DemoSettings, OutputExistsError, run_demo, run_report
 
 EXPECTED_SECTIONS = [
     "What this is",

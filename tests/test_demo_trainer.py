@@ -1,4 +1,4 @@
-"""The Virtual Trainer of the demo report (tfs_cli.demo_trainer): the bundled patient scored against the bundled
+"""The Virtual Trainer of the demo report (tfs.app.demo_trainer): the bundled patient scored against the bundled
 therapist, and the corrected demonstration performed by the humanoid beside the patient's execution."""
 
 import warnings
@@ -6,8 +6,8 @@ import warnings
 import numpy as np
 import pytest
 
-from tfs_cli.demo import DEMO_KD, DEMO_KP
-from tfs_cli.demo_trainer import SETTLE_S, run_trainer_demo
+from tfs.app.demo import DEMO_KD, DEMO_KP
+from tfs.app.demo_trainer import SETTLE_S, run_trainer_demo
 
 
 @pytest.fixture(scope="module")

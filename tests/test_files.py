@@ -37,7 +37,7 @@ def test_a_failure_mid_write_leaves_the_old_file_and_no_temporary(tmp_path):
 @pytest.fixture(scope="module")
 def model_file(tmp_path_factory):
     from tfs.datasets import bundled
-    from tfs_cli.main import main
+    from tfs.app.main import main
 
     out = tmp_path_factory.mktemp("model") / "m.json"
     assert main(["fit", str(bundled("ADL007DR2angles.csv")), "-o", str(out)]) == 0

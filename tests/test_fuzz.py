@@ -31,7 +31,7 @@ from tfs.datasets import bundled
 from tfs.files import TEMP_PREFIX
 from tfs.io_csv import read_table
 from tfs.recording import MAX_PLAUSIBLE_RAD
-from tfs_cli.main import main
+from tfs.app.main import main
 
 UE_ADL_NAME = "ADL007DR2angles.csv"  # the name tells the loader the format and the side
 UE_ADL_ROWS = 200  # 2 s at 100 Hz: two segments, fitted in ~0.2 s

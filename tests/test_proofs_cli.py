@@ -7,7 +7,7 @@ import math
 
 
 import proofs
-from tfs_cli.main import main
+from tfs.app.main import main
 from tfs.params import PAPER, TFSParams
 
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tfs import trainer as T
-from tfs_cli.main import main
+from tfs.app.main import main
 from tfs.datasets import bundled, load_recording
 from tfs.learning import fit_constrained
 from tfs.recording import Recording

@@ -1,4 +1,4 @@
-"""The ``tfs`` command line. Each sub-command lives in :mod:`tfs_cli.commands` and registers itself.
+"""The ``tfs`` command line. Each sub-command lives in :mod:`tfs.app.commands` and registers itself.
 
 One error path: every failure a user can meet is one line on stderr, ``tfs COMMAND: error: ...``, naming the
 input and what to do. Exit status 0 on success, 1 when the work failed (an input file that cannot be used, a fit
@@ -37,13 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"tfs {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(f".commands.{name}", __package__)
-        except ModuleNotFoundError as exc:
-            if exc.name == f"{__package__}.commands.{name}":
-                continue  # command not available in this build
-            raise
-        module.register(sub)
+        importlib.import_module(f".commands.{name}", __package__).register(sub)
     return parser
 
 
