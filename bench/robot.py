@@ -20,7 +20,7 @@ from robots.joint_map import identity_joint_map, load_joint_map
 from robots.models import load_robot
 from tfs import PAPER
 from tfs.datasets import bundled, load_recording
-from tfs.app.demo import DEMO_KD, DEMO_KP
+from tfs.app.report.demo import DEMO_KD, DEMO_KP
 from tfs.model import fit_model
 from tfs.stepper import Stepper
 

@@ -11,7 +11,6 @@ Three closed-loop runs of the same movement model on the same robot:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -20,7 +19,7 @@ from .control import Push, SimulationResult, TimeIndexedPlanner, simulate
 from .joint_map import JointMap
 from .models import Robot
 
-__all__ = ["PushExperiment", "TFSPlanner", "run_push_experiment", "run_model_experiment", "plot_figure6",
+__all__ = ["PushExperiment", "TFSPlanner", "run_push_experiment", "run_model_experiment",
            "PAPER_PUSH", "parse_push"]
 
 RECOVERY_TOLERANCE_RAD = np.deg2rad(1.0)
@@ -155,36 +154,6 @@ def run_push_experiment(robot: Robot, joint_map: JointMap, make_planner: Callabl
         indexed = simulate(robot, joint_map, ref, duration_s=duration_s, rate_hz=rate_hz, q0=q0, pushes=pushes,
                            progress=progress, **control)
     return PushExperiment(free=free, pushed=pushed, indexed=indexed, pushes=tuple(pushes))
-
-
-def plot_figure6(exp: PushExperiment, path: str | Path, *, title: str = "") -> Path:
-    """Figure 6: real, planned and adapted trajectories of the driven DOFs with and without the push, and torques."""
-    from tfs.plotting import pyplot, save_figure
-
-    plt = pyplot()
-    dofs = exp.free.dofs
-    n = len(dofs)
-    fig, axes = plt.subplots(n + 1, 1, figsize=(8, 2.0 * (n + 1)), sharex=True)
-    t = exp.free.time_s
-    for k, ax in enumerate(axes[:n]):
-        for p in exp.pushes:
-            ax.axvspan(p.t_start_s, p.t_end_s, color="orange", alpha=0.2)
-        ax.plot(t, np.rad2deg(exp.free.q_desired[:, k]), "k--", lw=1, label="plan (no push)")
-        ax.plot(t, np.rad2deg(exp.pushed.q_desired[:, k]), "b", lw=1.2, label="adapted plan (push)")
-        ax.plot(t, np.rad2deg(exp.pushed.q_real[:, k]), "r", lw=1.2, label="real (push)")
-        if exp.indexed is not None:
-            ax.plot(t, np.rad2deg(exp.indexed.q_real[:, k]), color="gray", lw=0.8, label="real, time-indexed plan")
-        ax.set_ylabel(f"{dofs[k].replace('right_', '').replace('_', ' ')}\n[deg]", fontsize=8)
-    axes[0].legend(fontsize=7, loc="best", ncol=2)
-    ax = axes[n]
-    for k in range(n):
-        ax.plot(t, exp.pushed.tau[:, k], lw=1, label=dofs[k].replace("right_", ""))
-    ax.set_ylabel("torque (push)\n[N m]", fontsize=8)
-    ax.set_xlabel("time [s]")
-    ax.legend(fontsize=7, ncol=2)
-    axes[0].set_title(title or "Figure 6: the push bends the plan; the arm returns to it")
-    fig.tight_layout()
-    return save_figure(fig, path, dpi=100)
 
 
 def run_model_experiment(model, *, robot: Robot, joint_map: JointMap, pushes: tuple[Push, ...],

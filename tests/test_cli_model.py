@@ -86,7 +86,7 @@ def test_rollout_refuses_bad_goal_syntax(fitted, tmp_path, capsys):
 
 
 def test_figure5_from_a_real_drinking_trial(tmp_path):
-    from tfs.figures_model import figure5
+    from tfs.app.report.model_figures import figure5
 
     fig = figure5(tmp_path / "fig5.png")
     assert fig.path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

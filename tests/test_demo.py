@@ -6,7 +6,7 @@ import re
 
 import pytest
 
-from tfs.app.demo import DemoSettings, OutputExistsError, run_demo, run_report
+from tfs.app.report import DemoSettings, OutputExistsError, run_demo, run_report
 
 EXPECTED_SECTIONS = [
     "What this is",

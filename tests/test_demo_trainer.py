@@ -6,8 +6,8 @@ import warnings
 import numpy as np
 import pytest
 
-from tfs.app.demo import DEMO_KD, DEMO_KP
-from tfs.app.demo_trainer import SETTLE_S, run_trainer_demo
+from tfs.app.report.demo import DEMO_KD, DEMO_KP
+from tfs.app.report.virtual_trainer import SETTLE_S, run_trainer_demo
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +59,7 @@ def test_the_corrected_demonstration_starts_where_the_patient_starts_and_moves_a
 
 
 def test_postures_need_as_many_per_run(demo):
-    from robots.pictures import plot_postures
+    from tfs.app.report.robot_figures import plot_postures
 
     q = demo.demo_run.q
     with pytest.raises(ValueError, match="every run must list 2 postures"):

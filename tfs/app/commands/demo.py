@@ -33,7 +33,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from tfs.app.demo import DemoSettings, run_demo
+    from ..report import DemoSettings, run_demo
 
     if args.output is None:  # the default folder, with its parent, below the working folder
         args.output = DEFAULT_OUTPUT

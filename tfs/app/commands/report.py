@@ -22,7 +22,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from tfs.app.demo import DemoSettings, run_report
+    from ..report import DemoSettings, run_report
 
     check_report_outputs(args.output, [("MODEL", args.model), ("--robot", Path(args.robot))])
     pushes = None if args.push is None else parse_pushes(args.push)

@@ -56,7 +56,7 @@ def run(args) -> int:
     from robots.experiment import TFSPlanner
     from robots.joint_map import load_joint_map
     from robots.models import load_robot
-    from tfs.app.demo import DEMO_KD, DEMO_KP
+    from tfs.app.report.demo import DEMO_KD, DEMO_KP
     from tfs.io_csv import write_csv
     from tfs.model import load_model
 

@@ -20,7 +20,7 @@ import numpy as np
 from tfs import __version__
 from tfs.files import ensure_folder
 from tfs.params import PAPER, SERVO_GAINS, TFSParams
-from tfs.report import Report, run_stage
+from .document import Report, run_stage
 
 __all__ = ["DemoSettings", "run_demo", "run_report", "OutputExistsError"]
 
@@ -223,17 +223,17 @@ def stage_model(report: Report, figdir: Path, rec, params: TFSParams, *, out_dir
 
 
 def _figure5(model, rec, path: Path) -> Path:
-    from tfs.figures_model import figure5
+    from .model_figures import figure5
 
     return figure5(path, recording=rec, model=model).path
 
 
 def stage_robot(report: Report, figdir: Path, model, settings: DemoSettings) -> None:
     """The humanoid performs the model without and with the push (Figure 6, torques, key postures)."""
-    from robots.experiment import PAPER_PUSH, plot_figure6, run_model_experiment
+    from robots.experiment import PAPER_PUSH, run_model_experiment
     from robots.joint_map import load_joint_map
     from robots.models import load_robot
-    from robots.pictures import plot_postures
+    from .robot_figures import plot_figure6, plot_postures, plot_torques
 
     sec = report.section("The humanoid: computed-torque control at 420 Hz, and the push (Figure 6)")
 
@@ -275,7 +275,7 @@ def stage_robot(report: Report, figdir: Path, model, settings: DemoSettings) -> 
     p6 = plot_figure6(exp, figdir / "figure6.png")
     sec.image(p6, "Figure 6: planned (dashed), adapted plan (blue) and real (red) trajectories with the push; "
                   "grey: the same push with a time-indexed plan; bottom: joint torques")
-    ptq = _plot_torques(exp, jm, figdir / "torques.png")
+    ptq = plot_torques(exp, jm, figdir / "torques.png")
     sec.image(ptq, "Joint torques of the driven DOFs with their URDF effort limits (dashed)")
     times = [t for t in (0.0, push.t_start_s + 0.5 * (push.t_end_s - push.t_start_s), push.t_end_s,
                          exp.free.time_s[-1]) if t <= exp.free.time_s[-1]]
@@ -286,27 +286,6 @@ def stage_robot(report: Report, figdir: Path, model, settings: DemoSettings) -> 
     pp = plot_postures(robot, post, figdir / "postures.png",
                        title=f"{robot.name}: key postures without (black) and with (red) the push")
     sec.image(pp, "Key postures of the humanoid (front and side views), without and with the push")
-
-
-def _plot_torques(exp, joint_map, path: Path) -> Path:
-    """Torques of the driven joints, without and with the push, beside their effort limits."""
-    from tfs.plotting import pyplot, save_figure
-
-    plt = pyplot()
-    jm = joint_map.select(exp.free.dofs)
-    limits = exp.free.saturation.limit_nm[jm.index]
-    axes = np.atleast_1d(plt.subplots(len(exp.free.dofs), 1, figsize=(8, 1.8 * len(exp.free.dofs)), sharex=True)[1])
-    for k, ax in enumerate(axes):
-        ax.plot(exp.free.time_s, exp.free.tau[:, k], "k", lw=1, label="no push")
-        ax.plot(exp.pushed.time_s, exp.pushed.tau[:, k], "r", lw=1, label="push")
-        for sign in (1, -1):
-            ax.axhline(sign * limits[k], color="gray", ls="--", lw=0.8, label="effort limit" if sign > 0 else None)
-        ax.set_ylabel(f"{jm.joints[k]}\n[N m]", fontsize=8)
-    axes[0].legend(fontsize=7, ncol=3)
-    axes[-1].set_xlabel("time [s]")
-    fig = axes[0].figure
-    fig.tight_layout()
-    return save_figure(fig, path, dpi=100)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -383,7 +362,7 @@ def _finish(report: Report, out: Path, settings: DemoSettings, params: TFSParams
     if model is not None:
         stage_robot(report, figdir, model, settings)
     if trainer:
-        from .demo_trainer import stage_trainer
+        from .virtual_trainer import stage_trainer
 
         stage_trainer(report, figdir, settings)
     _provenance(report, settings, params, path, time.perf_counter() - t_start)

@@ -125,10 +125,10 @@ def plot_trainer_angles(demo: TrainerDemo, path: str | Path) -> Path:
 
 def stage_trainer(report, figdir: Path, settings) -> None:
     """The Virtual Trainer section of the demo report (module docstring)."""
-    from robots.pictures import plot_postures
-
     from tfs import trainer as T
-    from tfs.report import run_stage
+
+    from .document import run_stage
+    from .robot_figures import plot_postures
 
     sec = report.section("The Virtual Trainer: a patient's execution scored, and the corrected demonstration")
     res, fail = run_stage("virtual trainer", lambda: run_trainer_demo(

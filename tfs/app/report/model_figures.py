@@ -35,10 +35,10 @@ def figure5(path: str | os.PathLike, *, recording=None, rate_hz: float | None = 
     rate_hz : float, optional — replay rate [Hz] (default the recording's).
     model : tfs.model.MovementModel, optional — a model already fitted to ``recording`` (default: fit it here).
     """
-    from .datasets import bundled, load_recording
-    from .model import fit_model
-    from .plotting import pyplot, save_figure
-    from .replay import relative_rmse, replay
+    from tfs.datasets import bundled, load_recording
+    from tfs.model import fit_model
+    from tfs.plotting import pyplot, save_figure
+    from tfs.replay import relative_rmse, replay
 
     plt = pyplot()
 

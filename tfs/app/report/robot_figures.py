@@ -1,4 +1,5 @@
-"""Pictures of the humanoid: stick figures of key postures from Pinocchio's forward kinematics."""
+"""Figures of the humanoid: Figure 6 (the push bends the plan), the joint torques, and stick figures of key
+postures from Pinocchio's forward kinematics."""
 
 from __future__ import annotations
 
@@ -7,9 +8,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .models import Robot
+from robots.experiment import PushExperiment
+from robots.models import Robot
+from tfs.plotting import pyplot, save_figure
 
-__all__ = ["joint_positions", "plot_postures"]
+__all__ = ["joint_positions", "plot_figure6", "plot_postures", "plot_torques"]
 
 
 def joint_positions(robot: Robot, q) -> np.ndarray:
@@ -35,8 +38,6 @@ def plot_postures(robot: Robot, postures: dict[str, list[tuple[float, np.ndarray
     the same phases of runs of different durations: name them with ``column_titles``; default ``t = <the first
     run's time>``).
     """
-    from tfs.plotting import pyplot, save_figure
-
     plt = pyplot()
     labels = list(postures)
     times = [t for t, _ in postures[labels[0]]]
@@ -68,3 +69,50 @@ def plot_postures(robot: Robot, postures: dict[str, list[tuple[float, np.ndarray
     fig.suptitle(title or f"{robot.name}: key postures (front and side views)", fontsize=10)
     fig.tight_layout()
     return save_figure(fig, path, dpi=90)
+
+
+def plot_figure6(exp: PushExperiment, path: str | Path, *, title: str = "") -> Path:
+    """Figure 6: real, planned and adapted trajectories of the driven DOFs with and without the push, and torques."""
+    plt = pyplot()
+    dofs = exp.free.dofs
+    n = len(dofs)
+    fig, axes = plt.subplots(n + 1, 1, figsize=(8, 2.0 * (n + 1)), sharex=True)
+    t = exp.free.time_s
+    for k, ax in enumerate(axes[:n]):
+        for p in exp.pushes:
+            ax.axvspan(p.t_start_s, p.t_end_s, color="orange", alpha=0.2)
+        ax.plot(t, np.rad2deg(exp.free.q_desired[:, k]), "k--", lw=1, label="plan (no push)")
+        ax.plot(t, np.rad2deg(exp.pushed.q_desired[:, k]), "b", lw=1.2, label="adapted plan (push)")
+        ax.plot(t, np.rad2deg(exp.pushed.q_real[:, k]), "r", lw=1.2, label="real (push)")
+        if exp.indexed is not None:
+            ax.plot(t, np.rad2deg(exp.indexed.q_real[:, k]), color="gray", lw=0.8, label="real, time-indexed plan")
+        ax.set_ylabel(f"{dofs[k].replace('right_', '').replace('_', ' ')}\n[deg]", fontsize=8)
+    axes[0].legend(fontsize=7, loc="best", ncol=2)
+    ax = axes[n]
+    for k in range(n):
+        ax.plot(t, exp.pushed.tau[:, k], lw=1, label=dofs[k].replace("right_", ""))
+    ax.set_ylabel("torque (push)\n[N m]", fontsize=8)
+    ax.set_xlabel("time [s]")
+    ax.legend(fontsize=7, ncol=2)
+    axes[0].set_title(title or "Figure 6: the push bends the plan; the arm returns to it")
+    fig.tight_layout()
+    return save_figure(fig, path, dpi=100)
+
+
+def plot_torques(exp, joint_map, path: Path) -> Path:
+    """Torques of the driven joints, without and with the push, beside their effort limits."""
+    plt = pyplot()
+    jm = joint_map.select(exp.free.dofs)
+    limits = exp.free.saturation.limit_nm[jm.index]
+    axes = np.atleast_1d(plt.subplots(len(exp.free.dofs), 1, figsize=(8, 1.8 * len(exp.free.dofs)), sharex=True)[1])
+    for k, ax in enumerate(axes):
+        ax.plot(exp.free.time_s, exp.free.tau[:, k], "k", lw=1, label="no push")
+        ax.plot(exp.pushed.time_s, exp.pushed.tau[:, k], "r", lw=1, label="push")
+        for sign in (1, -1):
+            ax.axhline(sign * limits[k], color="gray", ls="--", lw=0.8, label="effort limit" if sign > 0 else None)
+        ax.set_ylabel(f"{jm.joints[k]}\n[N m]", fontsize=8)
+    axes[0].legend(fontsize=7, ncol=3)
+    axes[-1].set_xlabel("time [s]")
+    fig = axes[0].figure
+    fig.tight_layout()
+    return save_figure(fig, path, dpi=100)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from .files import atomic_write, ensure_folder
+from tfs.files import atomic_write, ensure_folder
 
 __all__ = ["Report", "Section", "StageFailure", "run_stage"]
 

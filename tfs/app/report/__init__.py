@@ -1,0 +1,24 @@
+"""The demo and the verification report: the pipeline that fits a recording, checks the stability claims, drives
+the humanoid and writes one HTML page with its Markdown twin.
+
+Modules
+-------
+demo
+    :func:`run_demo` and :func:`run_report`, the stages every report shares, and the provenance.
+virtual_trainer
+    The Virtual Trainer section: a patient's execution scored and the corrected demonstration on the humanoid.
+document
+    :class:`Report`, its sections and :func:`run_stage` (a failed stage is shown, never silently omitted).
+robot_figures
+    Figure 6, the joint torques and the key postures of the humanoid (they need :mod:`robots`).
+model_figures
+    Figure 5, a fitted model replayed against its recording.
+
+The figures that need only the maths core (Figures 1-3) stay in :mod:`tfs.figures`.
+"""
+
+from .demo import DEMO_KD, DEMO_KP, DemoSettings, OutputExistsError, run_demo, run_report
+from .document import Report, Section, StageFailure, run_stage
+
+__all__ = ["DEMO_KD", "DEMO_KP", "DemoSettings", "OutputExistsError", "Report", "Section", "StageFailure",
+           "run_demo", "run_report", "run_stage"]
