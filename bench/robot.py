@@ -14,14 +14,14 @@ import warnings
 
 import numpy as np
 
-from robots.control import simulate
+from robots.control import ControlSettings, simulate
 from robots.experiment import PAPER_PUSH, TFSPlanner, run_model_experiment
 from robots.joint_map import identity_joint_map, load_joint_map
 from robots.models import load_robot
 from tfs import PAPER
 from tfs.datasets import bundled, load_recording
-from tfs.app.report.demo import DEMO_KD, DEMO_KP
 from tfs.model import fit_model
+from tfs.params import CONTROL_RATE_HZ
 from tfs.stepper import Stepper
 
 
@@ -60,14 +60,14 @@ def main(argv=None) -> int:
     track = {}
     for label, kw in {"euler_1_substep": dict(substeps=1), "euler_8_substeps": dict(substeps=8),
                       "rk4_4_substeps": dict(substeps=4, integrator="rk4")}.items():
-        r = simulate(robot, jm, TFSPlanner(model, rate_hz=420.0), duration_s=model.duration_s + 1.0, q0=q0,
-                     kp=DEMO_KP, kd=DEMO_KD, **kw)
+        r = simulate(robot, jm, TFSPlanner(model, rate_hz=CONTROL_RATE_HZ), duration_s=model.duration_s + 1.0,
+                     q0=q0, control=ControlSettings(**kw))
         track[label] = np.rad2deg(np.sqrt(np.mean(r.tracking_error**2, axis=0))).tolist()
     out["tracking_rms_deg"] = dict(zip(model.joint_names, np.array(list(track.values())).T.tolist()))
     out["tracking_rms_deg_columns"] = list(track)
     # the push
     exp = run_model_experiment(model, robot=robot, joint_map=load_joint_map(robot), pushes=(PAPER_PUSH("right_hand"),),
-                               kp=DEMO_KP, kd=DEMO_KD, substeps=8)
+                               control=ControlSettings(substeps=8))
     out["push"] = {
         "plan_bend_deg": float(np.rad2deg(exp.plan_bend_rad)),
         "recovery_s_within_1deg": exp.recovery_time_s(),
@@ -80,14 +80,14 @@ def main(argv=None) -> int:
     def rtf(planner_factory, joint_map, q_init):
         best = 0.0
         for _ in range(3):
-            r = simulate(robot, joint_map, planner_factory(), duration_s=10.0, q0=q_init, kp=DEMO_KP, kd=DEMO_KD)
+            r = simulate(robot, joint_map, planner_factory(), duration_s=10.0, q0=q_init)  # the demo's gains
             best = max(best, r.real_time_factor)
         return best
 
-    out["rtf_4dof_tfs"] = rtf(lambda: TFSPlanner(model, rate_hz=420.0), jm, q0)
+    out["rtf_4dof_tfs"] = rtf(lambda: TFSPlanner(model, rate_hz=CONTROL_RATE_HZ), jm, q0)
     all_jm = identity_joint_map(robot)
     qn = robot.neutral()
-    out["rtf_36dof_tfs"] = rtf(lambda: _TFSAllJoints(qn, 420.0), all_jm, qn)
+    out["rtf_36dof_tfs"] = rtf(lambda: _TFSAllJoints(qn, CONTROL_RATE_HZ), all_jm, qn)
     print(json.dumps(out, indent=None if True else 2))
     return 0
 

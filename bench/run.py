@@ -17,6 +17,7 @@ import numpy as np
 from tfs import PAPER, __version__
 from tfs.datasets import bundled, load_recording
 from tfs.figures import figure2_data
+from tfs.params import CONTROL_RATE_HZ
 from tfs.primitive import MovementPrimitive
 from tfs.stepper import Stepper, reference_rollout
 
@@ -33,7 +34,7 @@ def _best_of(fn, repeats: int) -> float:
 def tick_us(n_dofs: int, *, ticks: int = 20000, feedback: bool = False, one_step: bool = False) -> float:
     """µs per 420 Hz tick: the stepper's rule (converged), or one fixed ROS2 step per tick (``one_step``)."""
     fixed = {"max_step_s": 1.0, "tolerance_rad": math.inf} if one_step else {}
-    st = Stepper(n_dofs, PAPER, rate_hz=420.0, **fixed)
+    st = Stepper(n_dofs, PAPER, rate_hz=CONTROL_RATE_HZ, **fixed)
     rng = np.random.default_rng(0)
     st.configure(G=rng.uniform(-1.5, 1.5, n_dofs), w=rng.dirichlet(np.ones(20), size=n_dofs))
     theta_R = np.zeros(n_dofs) if feedback else None
@@ -94,8 +95,8 @@ def main(argv=None) -> int:
         "tick_us_36dof": tick_us(36),
         "tick_us_36dof_feedback": tick_us(36, feedback=True),
         "tick_us_36dof_one_step": tick_us(36, one_step=True),
-        "stepper_backend": Stepper(1, PAPER, rate_hz=420).backend,
-        "stepper_error_420hz_rad": stepper_error(420.0),
+        "stepper_backend": Stepper(1, PAPER, rate_hz=CONTROL_RATE_HZ).backend,
+        "stepper_error_420hz_rad": stepper_error(CONTROL_RATE_HZ),
         "stepper_error_vs_rate_rad": {f"{r:g}": stepper_error(r) for r in rates},
         "one_step_error_vs_rate_rad": {f"{r:g}": stepper_error(r, one_step=True) for r in rates},
         "fit_ms_4dof_10s": fit_ms_4dof_10s("batch"),

@@ -15,7 +15,7 @@ from typing import Callable
 
 import numpy as np
 
-from .control import Push, SimulationResult, TimeIndexedPlanner, simulate
+from .control import DEFAULT_CONTROL, ControlSettings, Push, SimulationResult, TimeIndexedPlanner, simulate
 from .joint_map import JointMap
 from .models import Robot
 
@@ -141,32 +141,93 @@ class PushExperiment:
 
 
 def run_push_experiment(robot: Robot, joint_map: JointMap, make_planner: Callable[[], object], *,
-                        duration_s: float, pushes: tuple[Push, ...], rate_hz: float = 420.0, q0=None,
-                        with_indexed: bool = True, progress=None, **control) -> PushExperiment:
-    """Run the free, pushed and (optionally) time-indexed runs; ``make_planner()`` returns a fresh TFS planner."""
-    free = simulate(robot, joint_map, make_planner(), duration_s=duration_s, rate_hz=rate_hz, q0=q0,
-                    progress=progress, **control)
-    pushed = simulate(robot, joint_map, make_planner(), duration_s=duration_s, rate_hz=rate_hz, q0=q0,
-                      pushes=pushes, progress=progress, **control)
+                        duration_s: float, pushes: tuple[Push, ...], control: ControlSettings = DEFAULT_CONTROL,
+                        q0=None, with_indexed: bool = True, progress=None) -> PushExperiment:
+    """Run the free, pushed and (optionally) time-indexed runs of one movement.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot, fixed at its root.
+    joint_map : JointMap
+        The driven DOFs.
+    make_planner : callable
+        Returns a fresh plan source (:class:`robots.control.PlanSource`) sampling at ``control.rate_hz``.
+    duration_s : float
+        Simulated time of each run [s].
+    pushes : tuple of Push
+        The pushes of the pushed and the time-indexed runs.
+    control : ControlSettings
+        Rate, gains and integration of every run.
+    q0 : array-like, shape (nq,), optional
+        Initial configuration [rad] (default the zero posture).
+    with_indexed : bool
+        Whether to run the time-indexed comparison.
+    progress : callable(t_s, duration_s), optional
+        Progress of each run (:func:`robots.control.simulate`).
+
+    Returns
+    -------
+    PushExperiment
+        The runs and the pushes.
+    """
+    free = simulate(robot, joint_map, make_planner(), duration_s=duration_s, control=control, q0=q0,
+                    progress=progress)
+    pushed = simulate(robot, joint_map, make_planner(), duration_s=duration_s, control=control, q0=q0,
+                      pushes=pushes, progress=progress)
     indexed = None
     if with_indexed:
-        ref = TimeIndexedPlanner(free.q_desired, free.qd_desired, None, rate_hz=rate_hz)
-        indexed = simulate(robot, joint_map, ref, duration_s=duration_s, rate_hz=rate_hz, q0=q0, pushes=pushes,
-                           progress=progress, **control)
+        ref = TimeIndexedPlanner(free.q_desired, free.qd_desired, None, rate_hz=control.rate_hz)
+        indexed = simulate(robot, joint_map, ref, duration_s=duration_s, control=control, q0=q0, pushes=pushes,
+                           progress=progress)
     return PushExperiment(free=free, pushed=pushed, indexed=indexed, pushes=tuple(pushes))
 
 
 def run_model_experiment(model, *, robot: Robot, joint_map: JointMap, pushes: tuple[Push, ...],
-                         rate_hz: float = 420.0, policy: str = "timed", settle_s: float = 1.5,
-                         with_indexed: bool = True, progress=None, **control) -> PushExperiment:
-    """The push experiment for a fitted movement model: the robot starts at rest in the model's start posture and
-    runs until ``settle_s`` after the later of the movement's end and the last release."""
+                         control: ControlSettings = DEFAULT_CONTROL, policy: str = "timed", settle_s: float = 1.5,
+                         with_indexed: bool = True, progress=None) -> PushExperiment:
+    """The push experiment for a fitted movement model.
+
+    The robot starts at rest in the model's start posture and runs until ``settle_s`` after the later of the
+    movement's end and the last release; the TFS plan is fed the realised angles (:class:`TFSPlanner`).
+
+    Parameters
+    ----------
+    model : tfs.model.MovementModel
+        The fitted model; every DOF must be in ``joint_map``.
+    robot : Robot
+        The robot, fixed at its root.
+    joint_map : JointMap
+        Maps (at least) the model's DOFs.
+    pushes : tuple of Push
+        The pushes.
+    control : ControlSettings
+        Rate, gains and integration (the plan is sampled at ``control.rate_hz``).
+    policy : str
+        Sub-goal policy of the plan, ``'timed'`` or ``'triggered'``.
+    settle_s : float
+        Simulated time after the movement and the last push [s].
+    with_indexed : bool
+        Whether to run the time-indexed comparison.
+    progress : callable(t_s, duration_s), optional
+        Progress of each run.
+
+    Returns
+    -------
+    PushExperiment
+        The runs and the pushes.
+
+    Raises
+    ------
+    ValueError
+        When the joint map lacks a DOF of the model.
+    """
     missing = [d for d in model.joint_names if d not in joint_map.dofs]
     if missing:
         raise ValueError(f"the joint map of {robot.name!r} has no joint for {missing}; it maps {list(joint_map.dofs)}")
     jm = joint_map.select(model.joint_names)
     end = max([model.duration_s] + [p.t_end_s for p in pushes])
     q0 = jm.to_q(np.asarray(model.start, dtype=float), robot.neutral())
-    return run_push_experiment(robot, jm, lambda: TFSPlanner(model, rate_hz=rate_hz, policy=policy),
-                               duration_s=end + settle_s, pushes=pushes, rate_hz=rate_hz, q0=q0,
-                               with_indexed=with_indexed, progress=progress, **control)
+    return run_push_experiment(robot, jm, lambda: TFSPlanner(model, rate_hz=control.rate_hz, policy=policy),
+                               duration_s=end + settle_s, pushes=pushes, control=control, q0=q0,
+                               with_indexed=with_indexed, progress=progress)

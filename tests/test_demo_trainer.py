@@ -6,6 +6,7 @@ import warnings
 import numpy as np
 import pytest
 
+from robots.control import ControlSettings
 from tfs.app.report.demo import DEMO_KD, DEMO_KP
 from tfs.app.report.virtual_trainer import SETTLE_S, run_trainer_demo
 
@@ -14,7 +15,7 @@ from tfs.app.report.virtual_trainer import SETTLE_S, run_trainer_demo
 def demo_and_warnings():
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        demo = run_trainer_demo(kp=DEMO_KP, kd=DEMO_KD, substeps=8)
+        demo = run_trainer_demo(control=ControlSettings(kp=DEMO_KP, kd=DEMO_KD, substeps=8))
     return demo, caught
 
 

@@ -10,8 +10,8 @@ import pinocchio as pin
 import pytest
 
 from robots.body import body_links, body_urdf, load_body, write_body_urdf
-from robots.control import (HoldPlanner, Push, TimeIndexedPlanner, TorqueSaturationWarning, external_forces,
-                            integrate_held_torque, simulate)
+from robots.control import (ControlSettings, HoldPlanner, Push, TimeIndexedPlanner, TorqueSaturationWarning,
+                            external_forces, integrate_held_torque, simulate)
 from robots.joint_map import CANONICAL_DOFS, JOINT_MAP_DIR, identity_joint_map, joint_map_from_dict, \
     load_joint_map
 from robots.models import ROBOTS, RobotError, available_robots, load_robot
@@ -19,6 +19,7 @@ from robots.models import ROBOTS, RobotError, available_robots, load_robot
 ATOL_SAME_MATH = 1e-9  # one quantity, two code paths (aba(rnea(a)) = a; fext vs J^T F)
 RIGHT_ARM = ("right_shoulder_flexion", "right_shoulder_abduction", "right_shoulder_rotation", "right_elbow_flexion")
 MAPPED_ROBOTS = sorted(p.stem for p in JOINT_MAP_DIR.glob("*.json"))
+PD_400_40 = dict(kp=400.0, kd=40.0)  # the gains these tests were measured with
 
 
 @pytest.fixture(scope="module")
@@ -220,7 +221,8 @@ def arm(human):
 def test_computed_torque_tracks_smooth_reference(human, arm):
     jm, q0 = arm
     theta, theta_d, theta_dd = _reach()
-    res = simulate(human, jm, TimeIndexedPlanner(theta, theta_d, theta_dd), duration_s=1.5, q0=q0)
+    res = simulate(human, jm, TimeIndexedPlanner(theta, theta_d, theta_dd), duration_s=1.5, q0=q0,
+                   control=ControlSettings(**PD_400_40))
     rms_deg = np.degrees(np.sqrt(np.mean(res.tracking_error**2)))
     assert rms_deg < 0.1
     assert not res.saturation.any_saturated
@@ -234,8 +236,9 @@ def test_skipping_redundant_aba_changes_nothing(human, arm):
     jm, q0 = arm
     theta, theta_d, theta_dd = _reach(duration_s=0.5)
     kw = dict(duration_s=0.5, q0=q0)
-    fast = simulate(human, jm, TimeIndexedPlanner(theta, theta_d, theta_dd), **kw)
-    slow = simulate(human, jm, TimeIndexedPlanner(theta, theta_d, theta_dd), skip_redundant_aba=False, **kw)
+    fast = simulate(human, jm, TimeIndexedPlanner(theta, theta_d, theta_dd), control=ControlSettings(**PD_400_40), **kw)
+    slow = simulate(human, jm, TimeIndexedPlanner(theta, theta_d, theta_dd),
+                    control=ControlSettings(**PD_400_40, skip_redundant_aba=False), **kw)
     np.testing.assert_allclose(fast.q, slow.q, atol=ATOL_SAME_MATH)
 
 
@@ -258,7 +261,7 @@ def test_push_fext_equals_jacobian_transpose(human):
 def test_push_deflects_wrist_and_arm_recovers(human, arm):
     jm, q0 = arm
     push = Push(frame="right_hand", force_n=(0.0, -80.0, 0.0), t_start_s=0.5, t_end_s=1.0)
-    res = simulate(human, jm, HoldPlanner(), duration_s=2.5, q0=q0, pushes=[push])
+    res = simulate(human, jm, HoldPlanner(), duration_s=2.5, q0=q0, pushes=[push], control=ControlSettings(**PD_400_40))
     err = np.abs(res.tracking_error).max(axis=1)
     t = res.time_s
     assert err[t < 0.5].max() < 1e-6
@@ -277,7 +280,7 @@ def test_saturation_is_reported(human, arm):
     sim_s = 1.5  # simulated time, not wall-clock time
     with pytest.warns(TorqueSaturationWarning, match="right_shoulder_Z"):
         res = simulate(human, jm, TimeIndexedPlanner(theta, theta_d, theta_dd), duration_s=sim_s, q0=q0,
-                       torque_limits=lim)
+                       control=ControlSettings(**PD_400_40, torque_limits=lim))
     rep = res.saturation
     assert rep.any_saturated and rep.saturated_joints[0] == "right_shoulder_Z"
     i = human.joint_index("right_shoulder_Z")
@@ -286,7 +289,8 @@ def test_saturation_is_reported(human, arm):
     assert rep.peak_abs_tau_nm[i] > 5.0 and 0.1 / sim_s < saturated_fraction <= 1.0
     assert np.max(np.abs(res.tau[:, 0])) <= 5.0 + 1e-12
     assert np.degrees(np.sqrt(np.mean(res.tracking_error**2))) > 1.0  # the weak arm cannot follow
-    unlimited = simulate(human, jm, TimeIndexedPlanner(theta, theta_d, theta_dd), duration_s=sim_s, q0=q0)
+    unlimited = simulate(human, jm, TimeIndexedPlanner(theta, theta_d, theta_dd), duration_s=sim_s, q0=q0,
+                         control=ControlSettings(**PD_400_40))
     assert not unlimited.saturation.any_saturated
 
 
@@ -295,8 +299,8 @@ def test_divergence_is_a_clear_error(human, arm):
     jm, q0 = arm
     with pytest.raises(RobotError, match="diverged"):
         # h^2 Kp = 57 > 4: outside semi-implicit Euler's stability region, torques unlimited
-        simulate(human, jm, HoldPlanner(theta=[0.5, 0.0, 0.0, 0.3]), duration_s=1.0, q0=q0, kp=1e7, kd=0.0,
-                 torque_limits=np.inf)
+        simulate(human, jm, HoldPlanner(theta=[0.5, 0.0, 0.0, 0.3]), duration_s=1.0, q0=q0,
+                 control=ControlSettings(kp=1e7, kd=0.0, torque_limits=np.inf))
 
 
 def test_bad_settings_are_clear_errors(human, arm):
@@ -304,7 +308,7 @@ def test_bad_settings_are_clear_errors(human, arm):
     with pytest.raises(RobotError, match="joint map is for robot"):
         simulate(load_robot("g1"), jm, HoldPlanner(), duration_s=0.1)
     with pytest.raises(RobotError, match="integrator"):
-        simulate(human, jm, HoldPlanner(), duration_s=0.1, integrator="euler")
+        simulate(human, jm, HoldPlanner(), duration_s=0.1, control=ControlSettings(integrator="euler"))
     with pytest.raises(RobotError, match="no frame"):
         simulate(human, jm, HoldPlanner(), duration_s=0.1, pushes=[Push(frame="wrist", force_n=(0, 0, 1),
                                                                             t_start_s=0, t_end_s=1)])
@@ -317,7 +321,8 @@ def test_bad_settings_are_clear_errors(human, arm):
 def test_progress_callback(human, arm):
     jm, q0 = arm
     seen = []
-    simulate(human, jm, HoldPlanner(), duration_s=2.2, q0=q0, progress=lambda t, T: seen.append((t, T)))
+    simulate(human, jm, HoldPlanner(), duration_s=2.2, q0=q0, progress=lambda t, T: seen.append((t, T)),
+             control=ControlSettings(**PD_400_40))
     assert [round(t, 6) for t, _ in seen] == [1.0, 2.0, 2.2]
 
 
@@ -347,7 +352,7 @@ def test_rk4_closed_loop_agrees_with_default(human, arm):
         for integrator, substeps in (("semi_implicit_euler", 1), ("semi_implicit_euler", 8), ("rk4", 16)):
             runs[(bool(pushes), integrator, substeps)] = simulate(
                 human, jm, TimeIndexedPlanner(theta, theta_d, theta_dd), duration_s=1.0, q0=q0, pushes=pushes,
-                integrator=integrator, substeps=substeps)
+                control=ControlSettings(**PD_400_40, integrator=integrator, substeps=substeps))
 
     def diff(p, integrator, substeps):
         return np.max(np.abs(runs[(p, integrator, substeps)].q_real - runs[(p, "rk4", 16)].q_real))
@@ -361,7 +366,7 @@ def test_rk4_closed_loop_agrees_with_default(human, arm):
 
 def test_all_joints_driven_identity_map(human):
     jm = identity_joint_map(human)
-    res = simulate(human, jm, HoldPlanner(), duration_s=0.5)
+    res = simulate(human, jm, HoldPlanner(), duration_s=0.5, control=ControlSettings(**PD_400_40))
     assert res.q_real.shape == (210, 36)
     assert np.max(np.abs(res.tracking_error)) < 1e-9
 

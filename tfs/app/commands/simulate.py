@@ -10,6 +10,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from tfs.params import CONTROL_RATE_HZ
+
 from ..checks import (CommandError, UsageError, blame, check_outputs, check_samples, count, nonnegative_s, parse_pushes,
                       positive, positive_hz)
 
@@ -30,7 +32,8 @@ def register(subparsers) -> None:
     p.add_argument("--push", action="append", default=[], metavar="FRAME:NEWTONS:DIRECTION:T0-T1",
                    help="external force, e.g. right_hand:80:-y:5.0-7.5 (repeatable)")
     p.add_argument("--policy", choices=("timed", "triggered"), default="timed", help="subgoal policy (default timed)")
-    p.add_argument("--rate", type=positive_hz, default=420.0, help="control rate [Hz] (default 420)")
+    p.add_argument("--rate", type=positive_hz, default=CONTROL_RATE_HZ,
+                   help=f"control rate [Hz] (default {CONTROL_RATE_HZ:g})")
     p.add_argument("--kp", type=positive, default=None, help="PD gain [1/s^2] (default: the demo's)")
     p.add_argument("--kd", type=positive, default=None, help="PD gain [1/s] (default: the demo's)")
     p.add_argument("--substeps", type=count, default=8, help="plant (ABA) integration steps per control period")
@@ -52,11 +55,11 @@ def _progress(t_s: float, total_s: float) -> None:
 def run(args) -> int:
     import numpy as np
 
-    from robots.control import PlantDivergedError, simulate
+    from robots.control import ControlSettings, PlantDivergedError, simulate
     from robots.experiment import TFSPlanner
     from robots.joint_map import load_joint_map
     from robots.models import load_robot
-    from tfs.app.report.demo import DEMO_KD, DEMO_KP
+    from tfs.params import SERVO_GAINS
     from tfs.io_csv import write_csv
     from tfs.model import load_model
 
@@ -81,9 +84,11 @@ def run(args) -> int:
     try:
         with blame("MODEL", args.model):
             try:
-                res = simulate(robot, jm, planner, duration_s=duration, rate_hz=args.rate, q0=q0, pushes=pushes,
-                               kp=DEMO_KP if args.kp is None else args.kp, kd=DEMO_KD if args.kd is None else args.kd,
-                               substeps=args.substeps, progress=_progress)
+                control = ControlSettings(rate_hz=args.rate, substeps=args.substeps,
+                                          kp=SERVO_GAINS.kp_per_s2 if args.kp is None else args.kp,
+                                          kd=SERVO_GAINS.kd_per_s if args.kd is None else args.kd)
+                res = simulate(robot, jm, planner, duration_s=duration, control=control, q0=q0, pushes=pushes,
+                               progress=_progress)
             except PlantDivergedError as exc:  # the options' doing, not the model's
                 raise CommandError(f"--push / --rate / --substeps: {exc}") from None
     except BaseException:

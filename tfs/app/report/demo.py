@@ -19,7 +19,7 @@ import numpy as np
 
 from tfs import __version__
 from tfs.files import ensure_folder
-from tfs.params import PAPER, SERVO_GAINS, TFSParams
+from tfs.params import CONTROL_RATE_HZ, PAPER, SERVO_GAINS, TFSParams
 from .document import Report, run_stage
 
 __all__ = ["DemoSettings", "run_demo", "run_report", "OutputExistsError"]
@@ -44,21 +44,41 @@ class OutputExistsError(FileExistsError):
 class DemoSettings:
     """What a demo/report run does.
 
-    Attributes: ``quick`` (CI variant: no time-indexed comparison run, fewer property examples), ``robot`` (name or
-    URDF path), ``pushes`` (tuple of robots.control.Push; None: the paper's 80 N on the wrist), ``time_scale``
-    (execution slower (> 1) or faster than recorded), ``rate_hz`` (control rate), ``plant_substeps``.
+    Parameters
+    ----------
+    quick : bool
+        CI variant: no time-indexed comparison run.
+    robot : str
+        Robot name or URDF path.
+    pushes : tuple of robots.control.Push, optional
+        The pushes; None: the paper's 80 N on the wrist.
+    time_scale : float
+        Execution slower (> 1) or faster (< 1) than recorded.
+    rate_hz : float
+        Control rate [Hz].
+    plant_substeps : int
+        Plant integration steps per control period.
+    kp, kd : float
+        PD gains [1/s^2], [1/s].
+    command_line : str
+        The command line, for the provenance.
     """
 
     quick: bool = False
     robot: str = "human"
     pushes: tuple | None = None
     time_scale: float = DEFAULT_TIME_SCALE
-    rate_hz: float = 420.0
+    rate_hz: float = CONTROL_RATE_HZ
     plant_substeps: int = 8
     kp: float = DEMO_KP
     kd: float = DEMO_KD
-    seed: int = 0
     command_line: str = field(default_factory=lambda: shlex.join(["tfs", *sys.argv[1:]]))
+
+    def control(self):
+        """The controller of the humanoid runs, as :class:`robots.control.ControlSettings`."""
+        from robots.control import ControlSettings
+
+        return ControlSettings(rate_hz=self.rate_hz, kp=self.kp, kd=self.kd, substeps=self.plant_substeps)
 
 
 def prepare_output(out_dir: str | Path, *, force: bool) -> Path:
@@ -245,9 +265,8 @@ def stage_robot(report: Report, figdir: Path, model, settings: DemoSettings) -> 
         if pushes is None:
             side = "left" if all(n.startswith("left_") for n in model.joint_names) else "right"
             pushes = (PAPER_PUSH(robot.hand_frames[0 if side == "right" else 1]),)
-        exp = run_model_experiment(slow, robot=robot, joint_map=jm, pushes=tuple(pushes), rate_hz=settings.rate_hz,
-                                   with_indexed=not settings.quick, substeps=settings.plant_substeps,
-                                   kp=settings.kp, kd=settings.kd)
+        exp = run_model_experiment(slow, robot=robot, joint_map=jm, pushes=tuple(pushes), control=settings.control(),
+                                   with_indexed=not settings.quick)
         return robot, jm, slow, exp
 
     res, fail = run_stage("simulate", work)
@@ -391,7 +410,7 @@ def _model_recording_section(report: Report, figdir: Path, model, params: TFSPar
 def _provenance(report: Report, settings: DemoSettings, params: TFSParams, path: Path | None, wall_s: float) -> None:
     sec = report.section("What this run used")
     rows = [["command line", settings.command_line], ["wall time", f"{wall_s:.1f} s"],
-            ["mode", "quick" if settings.quick else "full"], ["seed", settings.seed]]
+            ["mode", "quick" if settings.quick else "full"]]
     if path is not None:
         rows.append(["recording", f"{path.name} (sha256 {hashlib.sha256(Path(path).read_bytes()).hexdigest()})"])
     rows += [[f"param {k}", v] for k, v in params.to_dict().items()]

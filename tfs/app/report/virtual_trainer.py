@@ -53,12 +53,22 @@ class TrainerDemo:
     patient_run: object
 
 
-def run_trainer_demo(*, robot_name: str = "human", rate_hz: float = 420.0, **control) -> TrainerDemo:
+def run_trainer_demo(*, robot_name: str = "human", control=None) -> TrainerDemo:
     """Score the bundled patient against the bundled therapist and run both on the humanoid.
 
-    ``control``: keyword arguments of :func:`robots.control.simulate` (``kp``, ``kd``, ``substeps``).
+    Parameters
+    ----------
+    robot_name : str
+        Robot name or URDF path.
+    control : robots.control.ControlSettings, optional
+        Rate, gains and integration of the humanoid runs (default :data:`robots.control.DEFAULT_CONTROL`).
+
+    Returns
+    -------
+    TrainerDemo
+        The recordings, the reference, the comparison, the models and the two humanoid runs.
     """
-    from robots.control import TimeIndexedPlanner, simulate
+    from robots.control import DEFAULT_CONTROL, TimeIndexedPlanner, simulate
     from robots.experiment import TFSPlanner
     from robots.joint_map import load_joint_map
     from robots.models import load_robot
@@ -76,17 +86,19 @@ def run_trainer_demo(*, robot_name: str = "human", rate_hz: float = 420.0, **con
     arm = ARM_DOFS_RIGHT
     model = fit_model(therapist.select(arm), source=str(bundled(THERAPIST)))
     corrected = model.with_start(patient.select(arm).angles_rad[0])
+    control = DEFAULT_CONTROL if control is None else control
+    rate_hz = control.rate_hz
     robot = load_robot(robot_name)
     jm = load_joint_map(robot).select(arm)
     demo_run = simulate(robot, jm, TFSPlanner(corrected, rate_hz=rate_hz), duration_s=corrected.duration_s + SETTLE_S,
-                        rate_hz=rate_hz, q0=jm.to_q(corrected.start, robot.neutral()), **control)
+                        control=control, q0=jm.to_q(corrected.start, robot.neutral()))
     # the recorded angles at the control rate (not-a-knot cubic spline: the episode may start while the arm moves,
     # so the start velocity is the data's, and the robot starts with it)
     theta = patient.select(arm).resample(rate_hz).angles_rad
     theta_d = np.gradient(theta, 1.0 / rate_hz, axis=0)
     patient_run = simulate(robot, jm, TimeIndexedPlanner(theta, theta_d, rate_hz=rate_hz),
-                           duration_s=theta.shape[0] / rate_hz + SETTLE_S, rate_hz=rate_hz,
-                           q0=jm.to_q(theta[0], robot.neutral()), qd0=jm.rate_to_v(theta_d[0]), **control)
+                           duration_s=theta.shape[0] / rate_hz + SETTLE_S, control=control,
+                           q0=jm.to_q(theta[0], robot.neutral()), qd0=jm.rate_to_v(theta_d[0]))
     return TrainerDemo(therapist=therapist, patient=patient, reference=reference, comparison=comparison, model=model,
                        corrected=corrected, robot=robot, demo_run=demo_run, patient_run=patient_run)
 
@@ -131,9 +143,8 @@ def stage_trainer(report, figdir: Path, settings) -> None:
     from .robot_figures import plot_postures
 
     sec = report.section("The Virtual Trainer: a patient's execution scored, and the corrected demonstration")
-    res, fail = run_stage("virtual trainer", lambda: run_trainer_demo(
-        robot_name=settings.robot, rate_hz=settings.rate_hz, kp=settings.kp, kd=settings.kd,
-        substeps=settings.plant_substeps))
+    res, fail = run_stage("virtual trainer", lambda: run_trainer_demo(robot_name=settings.robot,
+                                                                      control=settings.control()))
     if fail:
         sec.failure = fail
         return
