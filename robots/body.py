@@ -47,7 +47,6 @@ __all__ = [
     "CylinderLink",
     "body_links",
     "body_urdf",
-    "load_body",
     "write_body_urdf",
 ]
 
@@ -270,23 +269,3 @@ def write_body_urdf(path: str | Path | None = None, *, height_m: float = 1.75, m
     if path.is_file() and path.read_text() == text:
         return path
     return atomic_write(path, text)
-
-
-def load_body(*, height_m: float = 1.75, mass_kg: float = 75.0, density_kg_m3: float = WATER_DENSITY_KG_M3,
-              path: str | Path | None = None):
-    """Generate, write and load the cylinder body as a :class:`robots.models.Robot` (gravity -Y, root ``trunk``).
-
-    Parameters
-    ----------
-    height_m, mass_kg, density_kg_m3 : float — as in :func:`body_links`.
-    path : str or Path, optional — where to write the URDF (see :func:`write_body_urdf`).
-
-    Returns
-    -------
-    Robot
-    """
-    from robots.models import ROBOTS, _build
-
-    spec = ROBOTS["cylinder_body"]
-    urdf = write_body_urdf(path, height_m=height_m, mass_kg=mass_kg, density_kg_m3=density_kg_m3)
-    return _build(urdf, "cylinder_body", spec.root_link, spec.gravity, spec.hand_frames)

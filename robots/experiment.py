@@ -33,8 +33,21 @@ def PAPER_PUSH(frame: str) -> Push:
 def parse_push(text: str) -> Push:
     """A push from ``FRAME:NEWTONS:DIRECTION:T0-T1``, e.g. ``right_wrist:80:-y:5.0-7.5``.
 
-    DIRECTION is an axis of the world frame with a sign (``x``, ``-y``, ``+z``) or a vector ``1,0,-1``
-    (normalised); NEWTONS is the magnitude [N]; T0-T1 the window [s].
+    Parameters
+    ----------
+    text : str
+        DIRECTION is an axis of the world frame with a sign (``x``, ``-y``, ``+z``) or a vector ``1,0,-1``
+        (normalised); NEWTONS is the magnitude [N]; T0-T1 the window [s].
+
+    Returns
+    -------
+    Push
+        The push (its frame is checked against a robot only when it is simulated).
+
+    Raises
+    ------
+    ValueError
+        When the text does not have that form.
     """
     parts = text.split(":")
     if len(parts) != 4:
@@ -67,14 +80,27 @@ def parse_push(text: str) -> Push:
 
 
 class TFSPlanner:
-    """A movement model's TFS plan as a controller reference: theta_R (the realised joint angles) fed back.
+    """A movement model's TFS plan as a controller reference (a :class:`robots.control.PlanSource`): theta_R,
+    the realised joint angles, fed back.
 
     The feed-forward acceleration handed to the controller is the plan's mean acceleration over the period,
-    ``(theta'_{k+1} - theta'_k) / h``, not the field evaluated at the end of the period: under a push the
-    primitives of a small sub-goal get very stiff (the gain grows with x^2 / (G^2 + eps)), and the pointwise
-    theta'' of the discrete solution then amplifies round-off by the stiffness (measured: 7e3 rad/s^2 on the
-    bundled drinking model, which drove the robot unstable), while the mean over the period is what a torque
-    held over the period can realise and stays as smooth as theta' (L-stable ROS2).
+
+    .. math:: \ddot\theta_k = (\dot\theta_{k+1} - \dot\theta_k) f,
+
+    not the field evaluated at the end of the period: under a push the primitives of a small sub-goal get very
+    stiff (the gain grows with :math:`x^2 / (G^2 + \varepsilon)`), and the pointwise theta'' of the discrete
+    solution then amplifies round-off by the stiffness, while the mean over the period is what a torque held over
+    the period can realise and stays as smooth as theta' (L-stable ROS2). Measurements:
+    ``docs/measurements/robots.md``.
+
+    Parameters
+    ----------
+    model : tfs.model.MovementModel
+        The fitted model.
+    rate_hz : float
+        Control rate [Hz]; the plan is sampled once per period.
+    policy : str
+        Sub-goal policy, ``'timed'`` or ``'triggered'`` (:class:`tfs.replay.Planner`).
     """
 
     def __init__(self, model, *, rate_hz: float, policy: str = "timed") -> None:
@@ -85,10 +111,12 @@ class TFSPlanner:
         self._theta_dot = self._planner.theta_dot
 
     def reset(self, theta_R0) -> None:
+        """Restart the plan at the model's start (``theta_R0`` is not used: the plan starts at rest)."""
         self._planner.reset()
         self._theta_dot = self._planner.theta_dot
 
     def step(self, theta_R):
+        """One control period: the plan fed ``theta_R`` [rad]; returns ``(theta, theta_dot, theta_ddot)``."""
         theta, theta_dot, _ = self._planner.step(theta_R)
         theta_ddot = (theta_dot - self._theta_dot) * self.rate_hz
         self._theta_dot = theta_dot
@@ -97,6 +125,20 @@ class TFSPlanner:
 
 @dataclass(frozen=True)
 class PushExperiment:
+    """The runs of one push experiment.
+
+    Parameters
+    ----------
+    free : SimulationResult
+        The TFS plan with theta_R fed back, no push.
+    pushed : SimulationResult
+        The same under the pushes.
+    indexed : SimulationResult or None
+        The unperturbed plan replayed time-indexed under the pushes (None when not run).
+    pushes : tuple of Push
+        The pushes.
+    """
+
     free: SimulationResult
     pushed: SimulationResult
     indexed: SimulationResult | None
@@ -109,6 +151,7 @@ class PushExperiment:
 
     @property
     def release_s(self) -> float:
+        """The end of the last push [s]."""
         return max(p.t_end_s for p in self.pushes)
 
     def recovery_time_s(self, tol_rad: float = RECOVERY_TOLERANCE_RAD) -> float:

@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from robots.body import WATER_DENSITY_KG_M3, write_body_urdf
+
 __all__ = [
     "GRAVITY_MPS2",
     "ROBOTS",
@@ -29,6 +31,7 @@ __all__ = [
     "RobotSpec",
     "available_robots",
     "example_robot_data_dir",
+    "load_body",
     "load_robot",
 ]
 
@@ -302,8 +305,6 @@ def load_robot(name_or_urdf: str | Path = "human", *, root_link: str | None = No
         if root_link is not None and root_link != spec.root_link:
             raise RobotError(f"robot {name_or_urdf!r} is fixed at {spec.root_link!r}, not {root_link!r}")
         if spec.urdf == "generated:":
-            from robots.body import write_body_urdf  # local import: body imports this module
-
             path = write_body_urdf()
         else:
             path = example_robot_data_dir() / spec.urdf
@@ -317,3 +318,24 @@ def load_robot(name_or_urdf: str | Path = "human", *, root_link: str | None = No
             f"unknown robot {name_or_urdf!r}{hint}; known: {', '.join(ROBOTS)}; or pass a path to a .urdf file"
         )
     return _build(path, path.stem, root_link, _G_Z if gravity is None else gravity)
+
+
+def load_body(*, height_m: float = 1.75, mass_kg: float = 75.0, density_kg_m3: float = WATER_DENSITY_KG_M3,
+              path: str | Path | None = None):
+    """Generate, write and load the cylinder body of :mod:`robots.body` (gravity -Y, root ``trunk``).
+
+    Parameters
+    ----------
+    height_m, mass_kg, density_kg_m3 : float
+        Body height [m], mass [kg] and density [kg/m^3], as in :func:`robots.body.body_links`.
+    path : str or Path, optional
+        Where to write the URDF (see :func:`robots.body.write_body_urdf`).
+
+    Returns
+    -------
+    Robot
+        The body, fixed at its trunk.
+    """
+    spec = ROBOTS["cylinder_body"]
+    urdf = write_body_urdf(path, height_m=height_m, mass_kg=mass_kg, density_kg_m3=density_kg_m3)
+    return _build(urdf, "cylinder_body", spec.root_link, spec.gravity, spec.hand_frames)

@@ -9,12 +9,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from robots.body import body_links, body_urdf, load_body, write_body_urdf
+from robots.body import body_links, body_urdf, write_body_urdf
 from robots.control import (ControlSettings, HoldPlanner, Push, TimeIndexedPlanner, TorqueSaturationWarning,
                             external_forces, integrate_held_torque, simulate)
 from robots.joint_map import CANONICAL_DOFS, JOINT_MAP_DIR, identity_joint_map, joint_map_from_dict, \
     load_joint_map
-from robots.models import ROBOTS, RobotError, available_robots, load_robot
+from robots.models import ROBOTS, RobotError, available_robots, load_body, load_robot
 
 ATOL_SAME_MATH = 1e-9  # one quantity, two code paths (aba(rnea(a)) = a; fext vs J^T F)
 RIGHT_ARM = ("right_shoulder_flexion", "right_shoulder_abduction", "right_shoulder_rotation", "right_elbow_flexion")

@@ -153,7 +153,7 @@ def _setup(robot: Robot, joint_map: JointMap, planner: PlanSource, duration_s: f
 
 
 class _Loop:
-    """The state, the reference and the logs of a run; :meth:`period` runs one control period.
+    """The state, the reference and the logs of a run; ``period(k, planner)`` runs control period ``k``.
 
     Every period: the plan source sees :math:`\\theta_R`, the control law
 
@@ -199,52 +199,65 @@ class _Loop:
             for k in range(k0, k1):
                 self.push_tick[k] = True
 
+        self.period = self._period_step()
+
     def theta_R(self) -> np.ndarray:
         """The realised angles of the driven DOFs, canonical coordinates [rad] (a fresh array)."""
         q, idx = self.q, self.idx
         return q[idx] if self.ident else self.sign * (q[idx] - self.off)
 
-    def period(self, k: int, planner: PlanSource) -> None:
-        """Control period ``k``: log the state, ask the plan source, apply the control law, advance the plant."""
-        x, q, v, n = self.x, self.q, self.v, self.n
-        self.X[k] = x
-        theta_R = self.theta_R()
-        try:
-            th, thd, thdd = planner.step(theta_R)
-        except (ValueError, RuntimeError) as exc:
-            off_plan = np.abs(theta_R - self.TH[k - 1]) if k else np.zeros(n)
-            if not (np.all(np.isfinite(off_plan)) and np.all(off_plan < _OFF_PLAN_RAD)):
-                raise PlantDivergedError(_diverged(k * self.dt,
-                                                   float(np.max(np.nan_to_num(off_plan, nan=np.inf))))) from exc
-            raise
-        if k == 0:
-            for name, arr in (("theta", th), ("theta_d", thd), ("theta_dd", thdd)):
-                if np.shape(arr) != (n,):
-                    raise RobotError(f"planner.step returned {name} of shape {np.shape(arr)}, expected ({n},)")
-        self.TH[k] = th
-        self.THD[k] = thd
+    def _period_step(self) -> Callable[[int, PlanSource], None]:
+        """The function that runs control period ``k``: log the state, ask the plan source, apply the control law,
+        advance the plant (a closure over the buffers: the loop runs it 420 times per simulated second)."""
+        x, q, v, n, dt = self.x, self.q, self.v, self.n, self.dt
+        X, TAU, TH, THD = self.X, self.TAU, self.TH, self.THD
         x_ref, a_ff, sel, sel_v = self.x_ref, self.a_ff, self.sel, self.sel_v
-        if self.ident:
-            x_ref[sel] = th
-            x_ref[sel_v] = thd
-            a_ff[sel] = thdd
-        else:
-            x_ref[sel] = self.off + self.sign * th
-            x_ref[sel_v] = self.sign * thd
-            a_ff[sel] = self.sign * thdd
-        # a_ref = a_ff + Kp (q_ref - q) + Kd (v_ref - v)
-        err, a_ref, tau_app = self.err, self.a_ref, self.tau_app
-        np.subtract(x_ref, x, out=err)
-        np.multiply(err, self.gains, out=err)
-        np.add(self.err_q, self.err_v, out=a_ref)
-        a_ref += a_ff
-        tau = pin.rnea(self.model, self.data, q, v, a_ref)
-        self.TAU[k] = tau
-        np.minimum(tau, self.lim, out=tau_app)
-        np.maximum(tau_app, self.neg_lim, out=tau_app)
-        exact = self.skip_redundant_aba and tau_app.tobytes() == tau.tobytes()
-        self.plant.advance(q, v, tau_app, k * self.dt, qdd0=a_ref if exact else None,
-                           push_possible=self.push_tick[k])
+        err, err_q, err_v, gains, a_ref, tau_app = self.err, self.err_q, self.err_v, self.gains, self.a_ref, \
+            self.tau_app
+        idx, sign, off, ident = self.idx, self.sign, self.off, self.ident
+        lim, neg_lim, skip, push_tick = self.lim, self.neg_lim, self.skip_redundant_aba, self.push_tick
+        model, data, advance = self.model, self.data, self.plant.advance
+        rnea, subtract, multiply, minimum, maximum, add = (pin.rnea, np.subtract, np.multiply, np.minimum,
+                                                           np.maximum, np.add)
+
+        def period(k: int, planner: PlanSource) -> None:
+            X[k] = x
+            theta_R = q[idx] if ident else sign * (q[idx] - off)
+            try:
+                th, thd, thdd = planner.step(theta_R)
+            except (ValueError, RuntimeError) as exc:
+                off_plan = np.abs(theta_R - TH[k - 1]) if k else np.zeros(n)
+                if not (np.all(np.isfinite(off_plan)) and np.all(off_plan < _OFF_PLAN_RAD)):
+                    raise PlantDivergedError(_diverged(k * dt,
+                                                       float(np.max(np.nan_to_num(off_plan, nan=np.inf))))) from exc
+                raise
+            if k == 0:
+                for name, arr in (("theta", th), ("theta_d", thd), ("theta_dd", thdd)):
+                    if np.shape(arr) != (n,):
+                        raise RobotError(f"planner.step returned {name} of shape {np.shape(arr)}, expected ({n},)")
+            TH[k] = th
+            THD[k] = thd
+            if ident:
+                x_ref[sel] = th
+                x_ref[sel_v] = thd
+                a_ff[sel] = thdd
+            else:
+                x_ref[sel] = off + sign * th
+                x_ref[sel_v] = sign * thd
+                a_ff[sel] = sign * thdd
+            # a_ref = a_ff + Kp (q_ref - q) + Kd (v_ref - v)
+            subtract(x_ref, x, out=err)
+            multiply(err, gains, out=err)
+            add(err_q, err_v, out=a_ref)
+            add(a_ref, a_ff, out=a_ref)
+            tau = rnea(model, data, q, v, a_ref)
+            TAU[k] = tau
+            minimum(tau, lim, out=tau_app)
+            maximum(tau_app, neg_lim, out=tau_app)
+            exact = skip and tau_app.tobytes() == tau.tobytes()
+            advance(q, v, tau_app, k * dt, qdd0=a_ref if exact else None, push_possible=push_tick[k])
+
+        return period
 
 
 def _result(robot: Robot, joint_map: JointMap, control: ControlSettings, setup: _Setup, loop: _Loop,

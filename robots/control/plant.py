@@ -210,6 +210,7 @@ class Plant:
         self.substeps = int(substeps)
         self.h = h
         self._tmp = np.empty(robot.nv)
+        self._one_euler_step = not self.rk4 and self.substeps == 1
 
     def advance(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t0_s: float, *, qdd0: np.ndarray | None = None,
                 push_possible: bool = True) -> None:
@@ -230,6 +231,9 @@ class Plant:
         push_possible : bool
             False when no push can act in this interval (skips evaluating them, semi-implicit Euler only).
         """
+        if self._one_euler_step and qdd0 is not None and not push_possible:  # the closed loop's common case
+            semi_implicit_euler_step(q, v, qdd0, self.h, self._tmp)
+            return
         model, data, pf, h = self.model, self.data, self.push_forces, self.h
         for s in range(self.substeps):
             ts = t0_s + s * h
