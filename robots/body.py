@@ -79,12 +79,18 @@ class CylinderLink:
 
     Attributes
     ----------
-    name : str — URDF link name.
-    mass_kg : float — segment mass [kg].
-    length_m : float — cylinder length h [m].
-    radius_m : float — cylinder radius r [m], from m = rho * pi * r^2 * h.
-    centre_m : tuple of 3 floats — cylinder centre in the link frame [m].
-    axis : str — 'y' (vertical segment) or 'x' (foot): link-frame direction of the cylinder axis.
+    name : str
+        URDF link name.
+    mass_kg : float
+        Segment mass [kg].
+    length_m : float
+        Cylinder length h [m].
+    radius_m : float
+        Cylinder radius r [m], from m = rho * pi * r^2 * h.
+    centre_m : tuple of 3 floats
+        Cylinder centre in the link frame [m].
+    axis : str
+        'y' (vertical segment) or 'x' (foot): link-frame direction of the cylinder axis.
     """
 
     name: str
@@ -124,9 +130,12 @@ def body_links(*, height_m: float = 1.75, mass_kg: float = 75.0,
 
     Parameters
     ----------
-    height_m : float — body height H [m].
-    mass_kg : float — body mass M [kg].
-    density_kg_m3 : float — cylinder density [kg/m^3]; water (1000) as in the paper.
+    height_m : float
+        Body height H [m].
+    mass_kg : float
+        Body mass M [kg].
+    density_kg_m3 : float
+        Cylinder density [kg/m^3]; water (1000) as in the paper.
 
     Returns
     -------
@@ -163,7 +172,8 @@ def body_urdf(*, height_m: float = 1.75, mass_kg: float = 75.0,
 
     Parameters
     ----------
-    height_m, mass_kg, density_kg_m3 : float — as in :func:`body_links`.
+    height_m, mass_kg, density_kg_m3 : float
+        As in :func:`body_links`.
 
     Returns
     -------
@@ -253,8 +263,10 @@ def write_body_urdf(path: str | Path | None = None, *, height_m: float = 1.75, m
 
     Parameters
     ----------
-    path : str or Path, optional — output file; parent folders are created.
-    height_m, mass_kg, density_kg_m3 : float — as in :func:`body_links`.
+    path : str or Path, optional
+        Output file; parent folders are created.
+    height_m, mass_kg, density_kg_m3 : float
+        As in :func:`body_links`.
 
     Returns
     -------

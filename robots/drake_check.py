@@ -38,10 +38,14 @@ class DrakeModel:
 
     Attributes
     ----------
-    plant : pydrake MultibodyPlant — continuous-time, root welded, gravity = robot.gravity.
-    context : pydrake Context — scratch context (not thread-safe).
-    q_index : ndarray of int, shape (nv,) — Drake position index of Pinocchio coordinate i.
-    v_index : ndarray of int, shape (nv,) — Drake velocity index of Pinocchio coordinate i.
+    plant : pydrake MultibodyPlant
+        Continuous-time, root welded, gravity = robot.gravity.
+    context : pydrake Context
+        Scratch context (not thread-safe).
+    q_index : ndarray of int, shape (nv,)
+        Drake position index of Pinocchio coordinate i.
+    v_index : ndarray of int, shape (nv,)
+        Drake velocity index of Pinocchio coordinate i.
     """
 
     plant: object
@@ -73,7 +77,8 @@ def drake_model(robot: Robot) -> DrakeModel:
 
     Raises
     ------
-    RobotError — Drake is not installed, Drake cannot parse the URDF, or a Pinocchio joint has no Drake twin.
+    RobotError
+        Drake is not installed, Drake cannot parse the URDF, or a Pinocchio joint has no Drake twin.
     """
     cached = _CACHE.get(id(robot))
     if cached is not None:
@@ -118,9 +123,12 @@ class InverseDynamicsComparison:
 
     Attributes
     ----------
-    tau_pinocchio, tau_drake : ndarray, shape (nv,) — joint torques in Pinocchio's order [N m].
-    max_abs_diff_nm : float — max |tau_pinocchio - tau_drake| [N m].
-    max_abs_tau_nm : float — max |tau_pinocchio| [N m] (scale for a relative tolerance).
+    tau_pinocchio, tau_drake : ndarray, shape (nv,)
+        Joint torques in Pinocchio's order [N m].
+    max_abs_diff_nm : float
+        Max |tau_pinocchio - tau_drake| [N m].
+    max_abs_tau_nm : float
+        Max |tau_pinocchio| [N m] (scale for a relative tolerance).
     """
 
     tau_pinocchio: np.ndarray
@@ -135,7 +143,8 @@ def compare_inverse_dynamics(robot: Robot, q, qd, qdd) -> InverseDynamicsCompari
     Parameters
     ----------
     robot : Robot
-    q, qd, qdd : array-like, shape (nv,) — Pinocchio order [rad], [rad/s], [rad/s^2].
+    q, qd, qdd : array-like, shape (nv,)
+        Pinocchio order [rad], [rad/s], [rad/s^2].
 
     Returns
     -------

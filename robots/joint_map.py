@@ -48,13 +48,20 @@ class JointMap:
 
     Attributes
     ----------
-    robot_name : str — the robot the map was validated against.
-    dofs : tuple of str, length n — canonical DOF names, in the order of canonical angle vectors.
-    joints : tuple of str, length n — URDF joint names.
-    sign : ndarray, shape (n,) — +1 or -1.
-    offset_rad : ndarray, shape (n,) — URDF joint angle at canonical 0 [rad].
-    index : ndarray of int, shape (n,) — indices of the joints in the robot's q and v.
-    nq : int — size of the robot's q.
+    robot_name : str
+        The robot the map was validated against.
+    dofs : tuple of str, length n
+        Canonical DOF names, in the order of canonical angle vectors.
+    joints : tuple of str, length n
+        URDF joint names.
+    sign : ndarray, shape (n,)
+        +1 or -1.
+    offset_rad : ndarray, shape (n,)
+        URDF joint angle at canonical 0 [rad].
+    index : ndarray of int, shape (n,)
+        Indices of the joints in the robot's q and v.
+    nq : int
+        Size of the robot's q.
     """
 
     robot_name: str
@@ -80,8 +87,10 @@ class JointMap:
 
         Parameters
         ----------
-        theta : array-like, shape (..., n) — canonical angles [rad].
-        q_base : array-like, shape (nq,) or (..., nq), optional — values of the joints outside the map
+        theta : array-like, shape (..., n)
+            Canonical angles [rad].
+        q_base : array-like, shape (nq,) or (..., nq), optional
+            Values of the joints outside the map
             (default zeros).
 
         Returns
@@ -117,7 +126,8 @@ class JointMap:
 
         Raises
         ------
-        RobotError — a DOF not in this map.
+        RobotError
+            A DOF not in this map.
         """
         dofs = tuple(dofs)
         missing = [d for d in dofs if d not in self.dofs]
@@ -135,14 +145,18 @@ def joint_map_from_dict(robot: Robot, mapping: dict, *, dofs=None) -> JointMap:
 
     Parameters
     ----------
-    robot : Robot — every joint named must exist in it.
-    mapping : dict — canonical DOF -> entry, as in the JSON files' ``"dofs"`` object.
-    dofs : iterable of str, optional — keep only these DOFs, in this order (default: all, file order).
+    robot : Robot
+        Every joint named must exist in it.
+    mapping : dict
+        Canonical DOF -> entry, as in the JSON files' ``"dofs"`` object.
+    dofs : iterable of str, optional
+        Keep only these DOFs, in this order (default: all, file order).
 
     Raises
     ------
-    RobotError — unknown URDF joint (with the closest names), a sign other than +-1, a non-finite offset, a joint
-    used twice.
+    RobotError
+        Unknown URDF joint (with the closest names), a sign other than +-1, a non-finite offset, a joint
+        used twice.
     """
     if not isinstance(mapping, dict) or not mapping:
         raise RobotError(f"a joint map must be a non-empty dict of DOF -> entry, got {type(mapping).__name__}")
@@ -179,12 +193,15 @@ def load_joint_map(robot: Robot, *, dofs=None, path: str | Path | None = None) -
     Parameters
     ----------
     robot : Robot
-    dofs : iterable of str, optional — keep only these canonical DOFs, in this order (e.g. the 4 right-arm DOFs).
-    path : str or Path, optional — another map file with the same format.
+    dofs : iterable of str, optional
+        Keep only these canonical DOFs, in this order (e.g. the 4 right-arm DOFs).
+    path : str or Path, optional
+        Another map file with the same format.
 
     Raises
     ------
-    RobotError — no map for this robot, malformed file, or an invalid entry (see :func:`joint_map_from_dict`).
+    RobotError
+        No map for this robot, malformed file, or an invalid entry (see :func:`joint_map_from_dict`).
     """
     path = JOINT_MAP_DIR / f"{robot.name}.json" if path is None else Path(path)
     if not path.is_file():

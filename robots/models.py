@@ -48,11 +48,15 @@ class RobotSpec:
 
     Attributes
     ----------
-    urdf : str — path relative to example-robot-data's ``robots/`` folder (or absolute, or ``generated:`` for
+    urdf : str
+        Path relative to example-robot-data's ``robots/`` folder (or absolute, or ``generated:`` for
         the cylinder body of :mod:`robots.body`).
-    root_link : str — the link fixed to the world (the URDF root; no free-flyer is added).
-    gravity : tuple of 3 floats — gravity in the world frame [m/s^2].
-    hand_frames : tuple (right, left) — frames at the wrists, used for pushes and the sign checks.
+    root_link : str
+        The link fixed to the world (the URDF root; no free-flyer is added).
+    gravity : tuple of 3 floats
+        Gravity in the world frame [m/s^2].
+    hand_frames : tuple (right, left)
+        Frames at the wrists, used for pushes and the sign checks.
     """
 
     urdf: str
@@ -130,7 +134,8 @@ def example_robot_data_dir() -> Path:
 
     Raises
     ------
-    RobotError — when example-robot-data is not installed or the folder is missing.
+    RobotError
+        When example-robot-data is not installed or the folder is missing.
     """
     try:
         dist = importlib.metadata.distribution("example-robot-data")
@@ -154,15 +159,24 @@ class Robot:
 
     Attributes
     ----------
-    name : str — registry name, or the URDF file stem for a path.
-    urdf_path : Path — the URDF the model was built from.
-    model : pinocchio.Model — kinematic tree and inertias; ``model.gravity`` equals ``gravity``. Do not mutate.
-    root_link : str — the link welded to the world.
-    gravity : ndarray, shape (3,) — gravity in the world frame [m/s^2].
-    joint_names : tuple of str, length nv — the URDF joint names in Pinocchio's q/v order.
-    effort_limits : ndarray, shape (nv,) — URDF ``<limit effort>`` per joint [N m] (``inf`` where none is given).
-    lower_limits, upper_limits : ndarray, shape (nv,) — URDF position limits [rad].
-    hand_frames : tuple (right, left) — wrist frames, where known ("" otherwise).
+    name : str
+        Registry name, or the URDF file stem for a path.
+    urdf_path : Path
+        The URDF the model was built from.
+    model : pinocchio.Model
+        Kinematic tree and inertias; ``model.gravity`` equals ``gravity``. Do not mutate.
+    root_link : str
+        The link welded to the world.
+    gravity : ndarray, shape (3,)
+        Gravity in the world frame [m/s^2].
+    joint_names : tuple of str, length nv
+        The URDF joint names in Pinocchio's q/v order.
+    effort_limits : ndarray, shape (nv,)
+        URDF ``<limit effort>`` per joint [N m] (``inf`` where none is given).
+    lower_limits, upper_limits : ndarray, shape (nv,)
+        URDF position limits [rad].
+    hand_frames : tuple (right, left)
+        Wrist frames, where known ("" otherwise).
     """
 
     name: str
@@ -196,7 +210,8 @@ class Robot:
 
         Raises
         ------
-        RobotError — unknown name; the message lists the closest frame names.
+        RobotError
+            Unknown name; the message lists the closest frame names.
         """
         if not isinstance(name, str) or not self.model.existFrame(name):
             names = [f.name for f in self.model.frames]
@@ -210,7 +225,8 @@ class Robot:
 
         Raises
         ------
-        RobotError — unknown joint; the message lists the closest joint names.
+        RobotError
+            Unknown joint; the message lists the closest joint names.
         """
         try:
             return self.joint_names.index(name)
@@ -286,10 +302,13 @@ def load_robot(name_or_urdf: str | Path = "human", *, root_link: str | None = No
 
     Parameters
     ----------
-    name_or_urdf : str or Path — a name from :func:`available_robots` (default ``'human'``) or a URDF path.
-    root_link : str, optional — for a path: the link fixed to the world; must be the URDF root link.
+    name_or_urdf : str or Path
+        A name from :func:`available_robots` (default ``'human'``) or a URDF path.
+    root_link : str, optional
+        For a path: the link fixed to the world; must be the URDF root link.
         For a name: must match the registry's root link if given.
-    gravity : array-like, shape (3,), optional — gravity in the world frame [m/s^2]; default: the registry value
+    gravity : array-like, shape (3,), optional
+        Gravity in the world frame [m/s^2]; default: the registry value
         for a name (-Y for ISB models, -Z otherwise), ``(0, 0, -9.81)`` (URDF/REP-103 convention) for a path.
 
     Returns
@@ -298,7 +317,8 @@ def load_robot(name_or_urdf: str | Path = "human", *, root_link: str | None = No
 
     Raises
     ------
-    RobotError — unknown name, missing or unparsable URDF, non-revolute joints, wrong root link, bad gravity.
+    RobotError
+        Unknown name, missing or unparsable URDF, non-revolute joints, wrong root link, bad gravity.
     """
     if isinstance(name_or_urdf, str) and name_or_urdf in ROBOTS:
         spec = ROBOTS[name_or_urdf]

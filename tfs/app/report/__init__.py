@@ -4,7 +4,9 @@ the humanoid and writes one HTML page with its Markdown twin.
 Modules
 -------
 demo
-    :func:`run_demo` and :func:`run_report`, the stages every report shares, and the provenance.
+    :class:`DemoSettings`, :func:`run_demo`, :func:`run_report` and the provenance.
+stages
+    The sections every report shares: Figures 1-3, the stability claims, the movement model, the humanoid.
 virtual_trainer
     The Virtual Trainer section: a patient's execution scored and the corrected demonstration on the humanoid.
 document

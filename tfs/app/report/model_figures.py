@@ -30,10 +30,14 @@ def figure5(path: str | os.PathLike, *, recording=None, rate_hz: float | None = 
 
     Parameters
     ----------
-    path : path-like — output PNG.
-    recording : tfs.recording.Recording, optional — default the bundled UE-ADL drinking trial.
-    rate_hz : float, optional — replay rate [Hz] (default the recording's).
-    model : tfs.model.MovementModel, optional — a model already fitted to ``recording`` (default: fit it here).
+    path : path-like
+        Output PNG.
+    recording : tfs.recording.Recording, optional
+        Default the bundled UE-ADL drinking trial.
+    rate_hz : float, optional
+        Replay rate [Hz] (default the recording's).
+    model : tfs.model.MovementModel, optional
+        A model already fitted to ``recording`` (default: fit it here).
     """
     from tfs.datasets import bundled, load_recording
     from tfs.model import fit_model

@@ -6,9 +6,8 @@ patient's execution.
 The bundled pair is UI-PRMD m08 (standing shoulder extension) of subject 1: a correct repetition plays the
 therapist, the same subject's deliberately incorrect repetition the patient. m08 rather than m07 (abduction):
 the humanoid's shoulder is a Z (flexion), X (abduction), Y (rotation) chain of revolute joints, whose first and
-last axes align at 90 deg of abduction; the abduction of m07 passes through it to 144 deg, and there the forward
-dynamics of the simulation diverge (measured: NaN within 2 s, with the unchanged model as with the corrected one),
-while m08 stays below 50 deg.
+last axes align at 90 deg of abduction; the abduction of m07 passes through it to 144 deg, where the forward
+dynamics of the simulation diverge, while m08 stays below 50 deg (``docs/measurements/robots.md``).
 """
 
 from __future__ import annotations
@@ -34,12 +33,19 @@ class TrainerDemo:
 
     Attributes
     ----------
-    therapist, patient : Recording — arm and thorax (:data:`tfs.datasets.UI_PRMD_TRAINER_JOINTS`).
-    reference : tfs.trainer.Reference — from the therapist's demonstration.
-    comparison : tfs.trainer.Comparison — the patient's execution against it.
-    model : MovementModel — fitted to the therapist's arm; ``corrected`` the same from the patient's start posture.
-    robot : robots.models.Robot; demo_run, patient_run : robots.control.SimulationResult — the humanoid performing
-        the corrected demonstration (TFS plan) and the patient's recorded arm angles (time-indexed).
+    therapist, patient : Recording
+        Arm and thorax (:data:`tfs.datasets.UI_PRMD_TRAINER_JOINTS`).
+    reference : tfs.trainer.Reference
+        From the therapist's demonstration.
+    comparison : tfs.trainer.Comparison
+        The patient's execution against it.
+    model : MovementModel
+        Fitted to the therapist's arm; ``corrected`` the same from the patient's start posture.
+    robot : robots.models.Robot
+        The humanoid.
+    demo_run, patient_run : robots.control.SimulationResult
+        The humanoid performing the corrected demonstration (TFS plan) and the patient's recorded arm angles
+        (time-indexed).
     """
 
     therapist: object
