@@ -1,4 +1,4 @@
-"""The Virtual Trainer of the demo report (tfs.app.demo_trainer): the bundled patient scored against the bundled
+"""The Virtual Trainer of the demo report (tfs.app.report): the bundled patient scored against the bundled
 therapist, and the corrected demonstration performed by the humanoid beside the patient's execution."""
 
 import warnings
