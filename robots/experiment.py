@@ -85,10 +85,10 @@ class TFSPlanner:
 
     The feed-forward acceleration handed to the controller is the plan's mean acceleration over the period,
 
-    .. math:: \ddot\theta_k = (\dot\theta_{k+1} - \dot\theta_k) f,
+    .. math:: \\ddot\\theta_k = (\\dot\\theta_{k+1} - \\dot\\theta_k) f,
 
     not the field evaluated at the end of the period: under a push the primitives of a small sub-goal get very
-    stiff (the gain grows with :math:`x^2 / (G^2 + \varepsilon)`), and the pointwise theta'' of the discrete
+    stiff (the gain grows with :math:`x^2 / (G^2 + \\varepsilon)`), and the pointwise theta'' of the discrete
     solution then amplifies round-off by the stiffness, while the mean over the period is what a torque held over
     the period can realise and stays as smooth as theta' (L-stable ROS2). Measurements:
     ``docs/measurements/robots.md``.
