@@ -42,7 +42,22 @@ class Figure1:
 
 
 def figure1_data(params: TFSParams = PAPER, *, G: float = 1.0, duration_s: float = 3.0) -> Figure1:
-    """Paper Figure 1: every primitive of one DOF driven to G from rest."""
+    """Paper Figure 1: every primitive of one DOF driven to G from rest.
+
+    Parameters
+    ----------
+    params : TFSParams
+        The primitives' parameters (default the paper's).
+    G : float
+        The goal [rad].
+    duration_s : float
+        Simulated time [s], sampled at :data:`FIGURE_RATE_HZ`.
+
+    Returns
+    -------
+    Figure1
+        Positions and velocities of every primitive.
+    """
     N = params.n_primitives
     mp = MovementPrimitive(start=[0.0], goal=[G], weights=np.full((1, N), 1.0 / N), params=params)
     ro = mp.rollout(duration_s=duration_s, rate_hz=FIGURE_RATE_HZ, record_state=True)
@@ -50,6 +65,20 @@ def figure1_data(params: TFSParams = PAPER, *, G: float = 1.0, duration_s: float
 
 
 def plot_figure1(fig1: Figure1, path: str | Path) -> Path:
+    """Draw Figure 1 (primitive positions and velocities) as a PNG.
+
+    Parameters
+    ----------
+    fig1 : Figure1
+        What :func:`figure1_data` computed.
+    path : str or Path
+        The PNG to write (its folder must exist).
+
+    Returns
+    -------
+    Path
+        The PNG written.
+    """
     plt = _pyplot()
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
     colors = plt.cm.viridis(np.linspace(0, 1, fig1.x.shape[1]))
@@ -85,7 +114,26 @@ class Figure2:
 
 def figure2_data(theta_rad, *, rate_hz: float, params: TFSParams = PAPER, label: str = "",
                  replay_substeps: int = 10) -> Figure2:
-    """Paper Figure 2: fit one DOF's recorded movement (theta_rad, shape (T,)) and replay it on its grid."""
+    """Paper Figure 2: fit one DOF's recorded movement and replay it on its grid.
+
+    Parameters
+    ----------
+    theta_rad : array-like, shape (T,)
+        The recorded angle [rad].
+    rate_hz : float
+        Its sample rate [Hz].
+    params : TFSParams
+        The primitives' parameters.
+    label : str
+        What was recorded, for the plot.
+    replay_substeps : int
+        Stepper substeps per sample of the replay.
+
+    Returns
+    -------
+    Figure2
+        Recorded and fitted angle and velocity, and the fitted primitive.
+    """
     from .learning import savgol_velocity
 
     theta = np.asarray(theta_rad, dtype=float).reshape(-1)
@@ -98,6 +146,20 @@ def figure2_data(theta_rad, *, rate_hz: float, params: TFSParams = PAPER, label:
 
 
 def plot_figure2(fig2: Figure2, path: str | Path) -> Path:
+    """Draw Figure 2 (recorded and fitted angle and velocity) as a PNG.
+
+    Parameters
+    ----------
+    fig2 : Figure2
+        What :func:`figure2_data` computed.
+    path : str or Path
+        The PNG to write (its folder must exist).
+
+    Returns
+    -------
+    Path
+        The PNG written.
+    """
     plt = _pyplot()
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
     ax1.plot(fig2.time_s, np.rad2deg(fig2.theta_recorded), "k", lw=2, label="recorded")
@@ -127,7 +189,26 @@ class Figure3:
 
 def figure3_data(params: TFSParams = PAPER, *, G: float = 1.0, window_s: tuple[float, float] = (0.5, 0.7),
                  theta_R_forced_rad: float = 0.0, duration_s: float = 3.0) -> Figure3:
-    """Paper Figure 3: theta_R forced to 0 from t = 0.5 to 0.7 s; the plan slows, then returns and reaches G."""
+    """Paper Figure 3: theta_R forced to 0 from t = 0.5 to 0.7 s; the plan slows, then returns and reaches G.
+
+    Parameters
+    ----------
+    params : TFSParams
+        The primitives' parameters.
+    G : float
+        The goal [rad].
+    window_s : tuple of 2 floats
+        When theta_R is forced [s].
+    theta_R_forced_rad : float
+        The forced angle [rad].
+    duration_s : float
+        Simulated time [s].
+
+    Returns
+    -------
+    Figure3
+        The perturbed and the unperturbed plan.
+    """
     N = params.n_primitives
     mp = MovementPrimitive(start=[0.0], goal=[G], weights=np.full((1, N), 1.0 / N), params=params)
     t0, t1 = window_s
@@ -142,6 +223,20 @@ def figure3_data(params: TFSParams = PAPER, *, G: float = 1.0, window_s: tuple[f
 
 
 def plot_figure3(fig3: Figure3, path: str | Path) -> Path:
+    """Draw Figure 3 (the perturbed and the unperturbed plan) as a PNG.
+
+    Parameters
+    ----------
+    fig3 : Figure3
+        What :func:`figure3_data` computed.
+    path : str or Path
+        The PNG to write (its folder must exist).
+
+    Returns
+    -------
+    Path
+        The PNG written.
+    """
     plt = _pyplot()
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
     for ax in (ax1, ax2):

@@ -18,7 +18,22 @@ def pyplot():
 
 
 def save_figure(fig, path, *, dpi: int = 100) -> Path:
-    """Write ``fig`` to ``path`` (PNG, atomically; the folder must exist), close it, return the path."""
+    """Write ``fig`` to ``path`` as a PNG, atomically, and close it.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : str or Path
+        The PNG to write (its folder must exist).
+    dpi : int
+        Resolution.
+
+    Returns
+    -------
+    Path
+        The PNG written.
+    """
     import matplotlib.pyplot as plt
 
     path = Path(path)

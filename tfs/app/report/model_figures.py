@@ -38,6 +38,11 @@ def figure5(path: str | os.PathLike, *, recording=None, rate_hz: float | None = 
         Replay rate [Hz] (default the recording's).
     model : tfs.model.MovementModel, optional
         A model already fitted to ``recording`` (default: fit it here).
+
+    Returns
+    -------
+    Figure5
+        The PNG path, the model, the plan and the per-DOF relative RMSE.
     """
     from tfs.datasets import bundled, load_recording
     from tfs.model import fit_model

@@ -16,7 +16,20 @@ __all__ = ["joint_positions", "plot_figure6", "plot_postures", "plot_torques"]
 
 
 def joint_positions(robot: Robot, q) -> np.ndarray:
-    """World positions of every joint origin, shape (njoints, 3) [m] (row 0: the fixed root)."""
+    """World positions of every joint origin (row 0: the fixed root).
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    q : array-like, shape (nq,)
+        Configuration [rad].
+
+    Returns
+    -------
+    ndarray, shape (njoints, 3)
+        Joint origins in the world frame [m].
+    """
     data = robot.model.createData()
     pin.forwardKinematics(robot.model, data, np.asarray(q, dtype=float))
     return np.array([data.oMi[j].translation.copy() for j in range(robot.model.njoints)])
@@ -32,11 +45,31 @@ def _view_axes(robot: Robot) -> tuple[tuple[int, int], tuple[int, int], str, str
 
 def plot_postures(robot: Robot, postures: dict[str, list[tuple[float, np.ndarray]]], path: str | Path, *,
                   title: str = "", column_titles: list[str] | None = None) -> Path:
-    """Draw key postures, one column per time, one colour per run (e.g. ``{"no push": [...], "push": [...]}``).
+    """Draw key postures, front and side views, one column per time, one colour per run.
 
-    ``postures[label]`` is a list of ``(t_s, q)``; every run lists as many, column by column (the same times, or
-    the same phases of runs of different durations: name them with ``column_titles``; default ``t = <the first
-    run's time>``).
+    Parameters
+    ----------
+    robot : Robot
+        The robot (its forward kinematics places the joints).
+    postures : dict of str to list of (float, ndarray)
+        Per run (e.g. ``{"no push": [...], "push": [...]}``) a list of ``(t_s, q)``; every run lists as many,
+        column by column (the same times, or the same phases of runs of different durations).
+    path : str or Path
+        The PNG to write.
+    title : str
+        Figure title (default: the robot's name).
+    column_titles : list of str, optional
+        One per column (default ``t = <the first run's time>``).
+
+    Returns
+    -------
+    Path
+        The PNG written.
+
+    Raises
+    ------
+    ValueError
+        When the runs list different numbers of postures or the titles do not match the columns.
     """
     plt = pyplot()
     labels = list(postures)
@@ -72,7 +105,22 @@ def plot_postures(robot: Robot, postures: dict[str, list[tuple[float, np.ndarray
 
 
 def plot_figure6(exp: PushExperiment, path: str | Path, *, title: str = "") -> Path:
-    """Figure 6: real, planned and adapted trajectories of the driven DOFs with and without the push, and torques."""
+    """Figure 6: real, planned and adapted trajectories of the driven DOFs with and without the push, and torques.
+
+    Parameters
+    ----------
+    exp : PushExperiment
+        The runs.
+    path : str or Path
+        The PNG to write.
+    title : str
+        Figure title (default: the paper's caption).
+
+    Returns
+    -------
+    Path
+        The PNG written.
+    """
     plt = pyplot()
     dofs = exp.free.dofs
     n = len(dofs)
@@ -100,7 +148,22 @@ def plot_figure6(exp: PushExperiment, path: str | Path, *, title: str = "") -> P
 
 
 def plot_torques(exp, joint_map, path: Path) -> Path:
-    """Torques of the driven joints, without and with the push, beside their effort limits."""
+    """Torques of the driven joints, without and with the push, beside their effort limits.
+
+    Parameters
+    ----------
+    exp : PushExperiment
+        The runs.
+    joint_map : JointMap
+        Maps (at least) the driven DOFs of the runs.
+    path : str or Path
+        The PNG to write.
+
+    Returns
+    -------
+    Path
+        The PNG written.
+    """
     plt = pyplot()
     jm = joint_map.select(exp.free.dofs)
     limits = exp.free.saturation.limit_nm[jm.index]
