@@ -47,7 +47,6 @@ __all__ = [
     "CylinderLink",
     "body_links",
     "body_urdf",
-    "load_body",
     "write_body_urdf",
 ]
 
@@ -80,12 +79,18 @@ class CylinderLink:
 
     Attributes
     ----------
-    name : str — URDF link name.
-    mass_kg : float — segment mass [kg].
-    length_m : float — cylinder length h [m].
-    radius_m : float — cylinder radius r [m], from m = rho * pi * r^2 * h.
-    centre_m : tuple of 3 floats — cylinder centre in the link frame [m].
-    axis : str — 'y' (vertical segment) or 'x' (foot): link-frame direction of the cylinder axis.
+    name : str
+        URDF link name.
+    mass_kg : float
+        Segment mass [kg].
+    length_m : float
+        Cylinder length h [m].
+    radius_m : float
+        Cylinder radius r [m], from m = rho * pi * r^2 * h.
+    centre_m : tuple of 3 floats
+        Cylinder centre in the link frame [m].
+    axis : str
+        'y' (vertical segment) or 'x' (foot): link-frame direction of the cylinder axis.
     """
 
     name: str
@@ -125,9 +130,12 @@ def body_links(*, height_m: float = 1.75, mass_kg: float = 75.0,
 
     Parameters
     ----------
-    height_m : float — body height H [m].
-    mass_kg : float — body mass M [kg].
-    density_kg_m3 : float — cylinder density [kg/m^3]; water (1000) as in the paper.
+    height_m : float
+        Body height H [m].
+    mass_kg : float
+        Body mass M [kg].
+    density_kg_m3 : float
+        Cylinder density [kg/m^3]; water (1000) as in the paper.
 
     Returns
     -------
@@ -164,7 +172,8 @@ def body_urdf(*, height_m: float = 1.75, mass_kg: float = 75.0,
 
     Parameters
     ----------
-    height_m, mass_kg, density_kg_m3 : float — as in :func:`body_links`.
+    height_m, mass_kg, density_kg_m3 : float
+        As in :func:`body_links`.
 
     Returns
     -------
@@ -254,8 +263,10 @@ def write_body_urdf(path: str | Path | None = None, *, height_m: float = 1.75, m
 
     Parameters
     ----------
-    path : str or Path, optional — output file; parent folders are created.
-    height_m, mass_kg, density_kg_m3 : float — as in :func:`body_links`.
+    path : str or Path, optional
+        Output file; parent folders are created.
+    height_m, mass_kg, density_kg_m3 : float
+        As in :func:`body_links`.
 
     Returns
     -------
@@ -270,23 +281,3 @@ def write_body_urdf(path: str | Path | None = None, *, height_m: float = 1.75, m
     if path.is_file() and path.read_text() == text:
         return path
     return atomic_write(path, text)
-
-
-def load_body(*, height_m: float = 1.75, mass_kg: float = 75.0, density_kg_m3: float = WATER_DENSITY_KG_M3,
-              path: str | Path | None = None):
-    """Generate, write and load the cylinder body as a :class:`robots.models.Robot` (gravity -Y, root ``trunk``).
-
-    Parameters
-    ----------
-    height_m, mass_kg, density_kg_m3 : float — as in :func:`body_links`.
-    path : str or Path, optional — where to write the URDF (see :func:`write_body_urdf`).
-
-    Returns
-    -------
-    Robot
-    """
-    from robots.models import ROBOTS, _build
-
-    spec = ROBOTS["cylinder_body"]
-    urdf = write_body_urdf(path, height_m=height_m, mass_kg=mass_kg, density_kg_m3=density_kg_m3)
-    return _build(urdf, "cylinder_body", spec.root_link, spec.gravity, spec.hand_frames)

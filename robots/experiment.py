@@ -11,16 +11,15 @@ Three closed-loop runs of the same movement model on the same robot:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from .control import Push, SimulationResult, TimeIndexedPlanner, simulate
+from .control import DEFAULT_CONTROL, ControlSettings, Push, SimulationResult, TimeIndexedPlanner, simulate
 from .joint_map import JointMap
 from .models import Robot
 
-__all__ = ["PushExperiment", "TFSPlanner", "run_push_experiment", "run_model_experiment", "plot_figure6",
+__all__ = ["PushExperiment", "TFSPlanner", "run_push_experiment", "run_model_experiment",
            "PAPER_PUSH", "parse_push"]
 
 RECOVERY_TOLERANCE_RAD = np.deg2rad(1.0)
@@ -34,8 +33,21 @@ def PAPER_PUSH(frame: str) -> Push:
 def parse_push(text: str) -> Push:
     """A push from ``FRAME:NEWTONS:DIRECTION:T0-T1``, e.g. ``right_wrist:80:-y:5.0-7.5``.
 
-    DIRECTION is an axis of the world frame with a sign (``x``, ``-y``, ``+z``) or a vector ``1,0,-1``
-    (normalised); NEWTONS is the magnitude [N]; T0-T1 the window [s].
+    Parameters
+    ----------
+    text : str
+        DIRECTION is an axis of the world frame with a sign (``x``, ``-y``, ``+z``) or a vector ``1,0,-1``
+        (normalised); NEWTONS is the magnitude [N]; T0-T1 the window [s].
+
+    Returns
+    -------
+    Push
+        The push (its frame is checked against a robot only when it is simulated).
+
+    Raises
+    ------
+    ValueError
+        When the text does not have that form.
     """
     parts = text.split(":")
     if len(parts) != 4:
@@ -68,14 +80,27 @@ def parse_push(text: str) -> Push:
 
 
 class TFSPlanner:
-    """A movement model's TFS plan as a controller reference: theta_R (the realised joint angles) fed back.
+    """A movement model's TFS plan as a controller reference (a :class:`robots.control.PlanSource`): theta_R,
+    the realised joint angles, fed back.
 
     The feed-forward acceleration handed to the controller is the plan's mean acceleration over the period,
-    ``(theta'_{k+1} - theta'_k) / h``, not the field evaluated at the end of the period: under a push the
-    primitives of a small sub-goal get very stiff (the gain grows with x^2 / (G^2 + eps)), and the pointwise
-    theta'' of the discrete solution then amplifies round-off by the stiffness (measured: 7e3 rad/s^2 on the
-    bundled drinking model, which drove the robot unstable), while the mean over the period is what a torque
-    held over the period can realise and stays as smooth as theta' (L-stable ROS2).
+
+    .. math:: \\ddot\\theta_k = (\\dot\\theta_{k+1} - \\dot\\theta_k) f,
+
+    not the field evaluated at the end of the period: under a push the primitives of a small sub-goal get very
+    stiff (the gain grows with :math:`x^2 / (G^2 + \\varepsilon)`), and the pointwise theta'' of the discrete
+    solution then amplifies round-off by the stiffness, while the mean over the period is what a torque held over
+    the period can realise and stays as smooth as theta' (L-stable ROS2). Measurements:
+    ``docs/measurements/robots.md``.
+
+    Parameters
+    ----------
+    model : tfs.model.MovementModel
+        The fitted model.
+    rate_hz : float
+        Control rate [Hz]; the plan is sampled once per period.
+    policy : str
+        Sub-goal policy, ``'timed'`` or ``'triggered'`` (:class:`tfs.replay.Planner`).
     """
 
     def __init__(self, model, *, rate_hz: float, policy: str = "timed") -> None:
@@ -86,10 +111,12 @@ class TFSPlanner:
         self._theta_dot = self._planner.theta_dot
 
     def reset(self, theta_R0) -> None:
+        """Restart the plan at the model's start (``theta_R0`` is not used: the plan starts at rest)."""
         self._planner.reset()
         self._theta_dot = self._planner.theta_dot
 
     def step(self, theta_R):
+        """One control period: the plan fed ``theta_R`` [rad]; returns ``(theta, theta_dot, theta_ddot)``."""
         theta, theta_dot, _ = self._planner.step(theta_R)
         theta_ddot = (theta_dot - self._theta_dot) * self.rate_hz
         self._theta_dot = theta_dot
@@ -98,6 +125,20 @@ class TFSPlanner:
 
 @dataclass(frozen=True)
 class PushExperiment:
+    """The runs of one push experiment.
+
+    Parameters
+    ----------
+    free : SimulationResult
+        The TFS plan with theta_R fed back, no push.
+    pushed : SimulationResult
+        The same under the pushes.
+    indexed : SimulationResult or None
+        The unperturbed plan replayed time-indexed under the pushes (None when not run).
+    pushes : tuple of Push
+        The pushes.
+    """
+
     free: SimulationResult
     pushed: SimulationResult
     indexed: SimulationResult | None
@@ -110,6 +151,7 @@ class PushExperiment:
 
     @property
     def release_s(self) -> float:
+        """The end of the last push [s]."""
         return max(p.t_end_s for p in self.pushes)
 
     def recovery_time_s(self, tol_rad: float = RECOVERY_TOLERANCE_RAD) -> float:
@@ -142,62 +184,93 @@ class PushExperiment:
 
 
 def run_push_experiment(robot: Robot, joint_map: JointMap, make_planner: Callable[[], object], *,
-                        duration_s: float, pushes: tuple[Push, ...], rate_hz: float = 420.0, q0=None,
-                        with_indexed: bool = True, progress=None, **control) -> PushExperiment:
-    """Run the free, pushed and (optionally) time-indexed runs; ``make_planner()`` returns a fresh TFS planner."""
-    free = simulate(robot, joint_map, make_planner(), duration_s=duration_s, rate_hz=rate_hz, q0=q0,
-                    progress=progress, **control)
-    pushed = simulate(robot, joint_map, make_planner(), duration_s=duration_s, rate_hz=rate_hz, q0=q0,
-                      pushes=pushes, progress=progress, **control)
+                        duration_s: float, pushes: tuple[Push, ...], control: ControlSettings = DEFAULT_CONTROL,
+                        q0=None, with_indexed: bool = True, progress=None) -> PushExperiment:
+    """Run the free, pushed and (optionally) time-indexed runs of one movement.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot, fixed at its root.
+    joint_map : JointMap
+        The driven DOFs.
+    make_planner : callable
+        Returns a fresh plan source (:class:`robots.control.PlanSource`) sampling at ``control.rate_hz``.
+    duration_s : float
+        Simulated time of each run [s].
+    pushes : tuple of Push
+        The pushes of the pushed and the time-indexed runs.
+    control : ControlSettings
+        Rate, gains and integration of every run.
+    q0 : array-like, shape (nq,), optional
+        Initial configuration [rad] (default the zero posture).
+    with_indexed : bool
+        Whether to run the time-indexed comparison.
+    progress : callable(t_s, duration_s), optional
+        Progress of each run (:func:`robots.control.simulate`).
+
+    Returns
+    -------
+    PushExperiment
+        The runs and the pushes.
+    """
+    free = simulate(robot, joint_map, make_planner(), duration_s=duration_s, control=control, q0=q0,
+                    progress=progress)
+    pushed = simulate(robot, joint_map, make_planner(), duration_s=duration_s, control=control, q0=q0,
+                      pushes=pushes, progress=progress)
     indexed = None
     if with_indexed:
-        ref = TimeIndexedPlanner(free.q_desired, free.qd_desired, None, rate_hz=rate_hz)
-        indexed = simulate(robot, joint_map, ref, duration_s=duration_s, rate_hz=rate_hz, q0=q0, pushes=pushes,
-                           progress=progress, **control)
+        ref = TimeIndexedPlanner(free.q_desired, free.qd_desired, None, rate_hz=control.rate_hz)
+        indexed = simulate(robot, joint_map, ref, duration_s=duration_s, control=control, q0=q0, pushes=pushes,
+                           progress=progress)
     return PushExperiment(free=free, pushed=pushed, indexed=indexed, pushes=tuple(pushes))
 
 
-def plot_figure6(exp: PushExperiment, path: str | Path, *, title: str = "") -> Path:
-    """Figure 6: real, planned and adapted trajectories of the driven DOFs with and without the push, and torques."""
-    from tfs.plotting import pyplot, save_figure
-
-    plt = pyplot()
-    dofs = exp.free.dofs
-    n = len(dofs)
-    fig, axes = plt.subplots(n + 1, 1, figsize=(8, 2.0 * (n + 1)), sharex=True)
-    t = exp.free.time_s
-    for k, ax in enumerate(axes[:n]):
-        for p in exp.pushes:
-            ax.axvspan(p.t_start_s, p.t_end_s, color="orange", alpha=0.2)
-        ax.plot(t, np.rad2deg(exp.free.q_desired[:, k]), "k--", lw=1, label="plan (no push)")
-        ax.plot(t, np.rad2deg(exp.pushed.q_desired[:, k]), "b", lw=1.2, label="adapted plan (push)")
-        ax.plot(t, np.rad2deg(exp.pushed.q_real[:, k]), "r", lw=1.2, label="real (push)")
-        if exp.indexed is not None:
-            ax.plot(t, np.rad2deg(exp.indexed.q_real[:, k]), color="gray", lw=0.8, label="real, time-indexed plan")
-        ax.set_ylabel(f"{dofs[k].replace('right_', '').replace('_', ' ')}\n[deg]", fontsize=8)
-    axes[0].legend(fontsize=7, loc="best", ncol=2)
-    ax = axes[n]
-    for k in range(n):
-        ax.plot(t, exp.pushed.tau[:, k], lw=1, label=dofs[k].replace("right_", ""))
-    ax.set_ylabel("torque (push)\n[N m]", fontsize=8)
-    ax.set_xlabel("time [s]")
-    ax.legend(fontsize=7, ncol=2)
-    axes[0].set_title(title or "Figure 6: the push bends the plan; the arm returns to it")
-    fig.tight_layout()
-    return save_figure(fig, path, dpi=100)
-
-
 def run_model_experiment(model, *, robot: Robot, joint_map: JointMap, pushes: tuple[Push, ...],
-                         rate_hz: float = 420.0, policy: str = "timed", settle_s: float = 1.5,
-                         with_indexed: bool = True, progress=None, **control) -> PushExperiment:
-    """The push experiment for a fitted movement model: the robot starts at rest in the model's start posture and
-    runs until ``settle_s`` after the later of the movement's end and the last release."""
+                         control: ControlSettings = DEFAULT_CONTROL, policy: str = "timed", settle_s: float = 1.5,
+                         with_indexed: bool = True, progress=None) -> PushExperiment:
+    """The push experiment for a fitted movement model.
+
+    The robot starts at rest in the model's start posture and runs until ``settle_s`` after the later of the
+    movement's end and the last release; the TFS plan is fed the realised angles (:class:`TFSPlanner`).
+
+    Parameters
+    ----------
+    model : tfs.model.MovementModel
+        The fitted model; every DOF must be in ``joint_map``.
+    robot : Robot
+        The robot, fixed at its root.
+    joint_map : JointMap
+        Maps (at least) the model's DOFs.
+    pushes : tuple of Push
+        The pushes.
+    control : ControlSettings
+        Rate, gains and integration (the plan is sampled at ``control.rate_hz``).
+    policy : str
+        Sub-goal policy of the plan, ``'timed'`` or ``'triggered'``.
+    settle_s : float
+        Simulated time after the movement and the last push [s].
+    with_indexed : bool
+        Whether to run the time-indexed comparison.
+    progress : callable(t_s, duration_s), optional
+        Progress of each run.
+
+    Returns
+    -------
+    PushExperiment
+        The runs and the pushes.
+
+    Raises
+    ------
+    ValueError
+        When the joint map lacks a DOF of the model.
+    """
     missing = [d for d in model.joint_names if d not in joint_map.dofs]
     if missing:
         raise ValueError(f"the joint map of {robot.name!r} has no joint for {missing}; it maps {list(joint_map.dofs)}")
     jm = joint_map.select(model.joint_names)
     end = max([model.duration_s] + [p.t_end_s for p in pushes])
     q0 = jm.to_q(np.asarray(model.start, dtype=float), robot.neutral())
-    return run_push_experiment(robot, jm, lambda: TFSPlanner(model, rate_hz=rate_hz, policy=policy),
-                               duration_s=end + settle_s, pushes=pushes, rate_hz=rate_hz, q0=q0,
-                               with_indexed=with_indexed, progress=progress, **control)
+    return run_push_experiment(robot, jm, lambda: TFSPlanner(model, rate_hz=control.rate_hz, policy=policy),
+                               duration_s=end + settle_s, pushes=pushes, control=control, q0=q0,
+                               with_indexed=with_indexed, progress=progress)

@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from robots.body import WATER_DENSITY_KG_M3, write_body_urdf
+
 __all__ = [
     "GRAVITY_MPS2",
     "ROBOTS",
@@ -29,6 +31,7 @@ __all__ = [
     "RobotSpec",
     "available_robots",
     "example_robot_data_dir",
+    "load_body",
     "load_robot",
 ]
 
@@ -45,11 +48,15 @@ class RobotSpec:
 
     Attributes
     ----------
-    urdf : str — path relative to example-robot-data's ``robots/`` folder (or absolute, or ``generated:`` for
+    urdf : str
+        Path relative to example-robot-data's ``robots/`` folder (or absolute, or ``generated:`` for
         the cylinder body of :mod:`robots.body`).
-    root_link : str — the link fixed to the world (the URDF root; no free-flyer is added).
-    gravity : tuple of 3 floats — gravity in the world frame [m/s^2].
-    hand_frames : tuple (right, left) — frames at the wrists, used for pushes and the sign checks.
+    root_link : str
+        The link fixed to the world (the URDF root; no free-flyer is added).
+    gravity : tuple of 3 floats
+        Gravity in the world frame [m/s^2].
+    hand_frames : tuple (right, left)
+        Frames at the wrists, used for pushes and the sign checks.
     """
 
     urdf: str
@@ -127,7 +134,8 @@ def example_robot_data_dir() -> Path:
 
     Raises
     ------
-    RobotError — when example-robot-data is not installed or the folder is missing.
+    RobotError
+        When example-robot-data is not installed or the folder is missing.
     """
     try:
         dist = importlib.metadata.distribution("example-robot-data")
@@ -151,15 +159,24 @@ class Robot:
 
     Attributes
     ----------
-    name : str — registry name, or the URDF file stem for a path.
-    urdf_path : Path — the URDF the model was built from.
-    model : pinocchio.Model — kinematic tree and inertias; ``model.gravity`` equals ``gravity``. Do not mutate.
-    root_link : str — the link welded to the world.
-    gravity : ndarray, shape (3,) — gravity in the world frame [m/s^2].
-    joint_names : tuple of str, length nv — the URDF joint names in Pinocchio's q/v order.
-    effort_limits : ndarray, shape (nv,) — URDF ``<limit effort>`` per joint [N m] (``inf`` where none is given).
-    lower_limits, upper_limits : ndarray, shape (nv,) — URDF position limits [rad].
-    hand_frames : tuple (right, left) — wrist frames, where known ("" otherwise).
+    name : str
+        Registry name, or the URDF file stem for a path.
+    urdf_path : Path
+        The URDF the model was built from.
+    model : pinocchio.Model
+        Kinematic tree and inertias; ``model.gravity`` equals ``gravity``. Do not mutate.
+    root_link : str
+        The link welded to the world.
+    gravity : ndarray, shape (3,)
+        Gravity in the world frame [m/s^2].
+    joint_names : tuple of str, length nv
+        The URDF joint names in Pinocchio's q/v order.
+    effort_limits : ndarray, shape (nv,)
+        URDF ``<limit effort>`` per joint [N m] (``inf`` where none is given).
+    lower_limits, upper_limits : ndarray, shape (nv,)
+        URDF position limits [rad].
+    hand_frames : tuple (right, left)
+        Wrist frames, where known ("" otherwise).
     """
 
     name: str
@@ -193,7 +210,8 @@ class Robot:
 
         Raises
         ------
-        RobotError — unknown name; the message lists the closest frame names.
+        RobotError
+            Unknown name; the message lists the closest frame names.
         """
         if not isinstance(name, str) or not self.model.existFrame(name):
             names = [f.name for f in self.model.frames]
@@ -207,7 +225,8 @@ class Robot:
 
         Raises
         ------
-        RobotError — unknown joint; the message lists the closest joint names.
+        RobotError
+            Unknown joint; the message lists the closest joint names.
         """
         try:
             return self.joint_names.index(name)
@@ -283,10 +302,13 @@ def load_robot(name_or_urdf: str | Path = "human", *, root_link: str | None = No
 
     Parameters
     ----------
-    name_or_urdf : str or Path — a name from :func:`available_robots` (default ``'human'``) or a URDF path.
-    root_link : str, optional — for a path: the link fixed to the world; must be the URDF root link.
+    name_or_urdf : str or Path
+        A name from :func:`available_robots` (default ``'human'``) or a URDF path.
+    root_link : str, optional
+        For a path: the link fixed to the world; must be the URDF root link.
         For a name: must match the registry's root link if given.
-    gravity : array-like, shape (3,), optional — gravity in the world frame [m/s^2]; default: the registry value
+    gravity : array-like, shape (3,), optional
+        Gravity in the world frame [m/s^2]; default: the registry value
         for a name (-Y for ISB models, -Z otherwise), ``(0, 0, -9.81)`` (URDF/REP-103 convention) for a path.
 
     Returns
@@ -295,15 +317,14 @@ def load_robot(name_or_urdf: str | Path = "human", *, root_link: str | None = No
 
     Raises
     ------
-    RobotError — unknown name, missing or unparsable URDF, non-revolute joints, wrong root link, bad gravity.
+    RobotError
+        Unknown name, missing or unparsable URDF, non-revolute joints, wrong root link, bad gravity.
     """
     if isinstance(name_or_urdf, str) and name_or_urdf in ROBOTS:
         spec = ROBOTS[name_or_urdf]
         if root_link is not None and root_link != spec.root_link:
             raise RobotError(f"robot {name_or_urdf!r} is fixed at {spec.root_link!r}, not {root_link!r}")
         if spec.urdf == "generated:":
-            from robots.body import write_body_urdf  # local import: body imports this module
-
             path = write_body_urdf()
         else:
             path = example_robot_data_dir() / spec.urdf
@@ -317,3 +338,24 @@ def load_robot(name_or_urdf: str | Path = "human", *, root_link: str | None = No
             f"unknown robot {name_or_urdf!r}{hint}; known: {', '.join(ROBOTS)}; or pass a path to a .urdf file"
         )
     return _build(path, path.stem, root_link, _G_Z if gravity is None else gravity)
+
+
+def load_body(*, height_m: float = 1.75, mass_kg: float = 75.0, density_kg_m3: float = WATER_DENSITY_KG_M3,
+              path: str | Path | None = None):
+    """Generate, write and load the cylinder body of :mod:`robots.body` (gravity -Y, root ``trunk``).
+
+    Parameters
+    ----------
+    height_m, mass_kg, density_kg_m3 : float
+        Body height [m], mass [kg] and density [kg/m^3], as in :func:`robots.body.body_links`.
+    path : str or Path, optional
+        Where to write the URDF (see :func:`robots.body.write_body_urdf`).
+
+    Returns
+    -------
+    Robot
+        The body, fixed at its trunk.
+    """
+    spec = ROBOTS["cylinder_body"]
+    urdf = write_body_urdf(path, height_m=height_m, mass_kg=mass_kg, density_kg_m3=density_kg_m3)
+    return _build(urdf, "cylinder_body", spec.root_link, spec.gravity, spec.hand_frames)

@@ -7,7 +7,7 @@ import re
 import pytest
 from tests.support import assert_plot_drawn
 
-from tfs_cli.demo import DemoSettings, OutputExistsError, run_demo, run_report
+from tfs.app.report import DemoSettings, OutputExistsError, run_demo, run_report
 
 EXPECTED_SECTIONS = [
     "What this is",

@@ -1,4 +1,4 @@
-"""The Virtual Trainer of the demo report (tfs_cli.demo_trainer): the bundled patient scored against the bundled
+"""The Virtual Trainer of the demo report (tfs.app.report): the bundled patient scored against the bundled
 therapist, and the corrected demonstration performed by the humanoid beside the patient's execution."""
 
 import warnings
@@ -6,15 +6,16 @@ import warnings
 import numpy as np
 import pytest
 
-from tfs_cli.demo import DEMO_KD, DEMO_KP
-from tfs_cli.demo_trainer import SETTLE_S, run_trainer_demo
+from robots.control import ControlSettings
+from tfs.app.report.demo import DEMO_KD, DEMO_KP
+from tfs.app.report.virtual_trainer import SETTLE_S, run_trainer_demo
 
 
 @pytest.fixture(scope="module")
 def demo_and_warnings():
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        demo = run_trainer_demo(kp=DEMO_KP, kd=DEMO_KD, substeps=8)
+        demo = run_trainer_demo(control=ControlSettings(kp=DEMO_KP, kd=DEMO_KD, substeps=8))
     return demo, caught
 
 
@@ -59,7 +60,7 @@ def test_the_corrected_demonstration_starts_where_the_patient_starts_and_moves_a
 
 
 def test_postures_need_as_many_per_run(demo):
-    from robots.pictures import plot_postures
+    from tfs.app.report.robot_figures import plot_postures
 
     q = demo.demo_run.q
     with pytest.raises(ValueError, match="every run must list 2 postures"):

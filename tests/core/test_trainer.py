@@ -8,7 +8,7 @@ import pytest
 from tests.support import assert_plot_drawn
 
 from tfs import trainer as T
-from tfs_cli.main import main
+from tfs.app.main import main
 from tfs.datasets import bundled, load_recording
 from tfs.learning import fit_constrained
 from tfs.recording import Recording

@@ -30,15 +30,24 @@ def figure5(path: str | os.PathLike, *, recording=None, rate_hz: float | None = 
 
     Parameters
     ----------
-    path : path-like — output PNG.
-    recording : tfs.recording.Recording, optional — default the bundled UE-ADL drinking trial.
-    rate_hz : float, optional — replay rate [Hz] (default the recording's).
-    model : tfs.model.MovementModel, optional — a model already fitted to ``recording`` (default: fit it here).
+    path : path-like
+        Output PNG.
+    recording : tfs.recording.Recording, optional
+        Default the bundled UE-ADL drinking trial.
+    rate_hz : float, optional
+        Replay rate [Hz] (default the recording's).
+    model : tfs.model.MovementModel, optional
+        A model already fitted to ``recording`` (default: fit it here).
+
+    Returns
+    -------
+    Figure5
+        The PNG path, the model, the plan and the per-DOF relative RMSE.
     """
-    from .datasets import bundled, load_recording
-    from .model import fit_model
-    from .plotting import pyplot, save_figure
-    from .replay import relative_rmse, replay
+    from tfs.datasets import bundled, load_recording
+    from tfs.model import fit_model
+    from tfs.plotting import pyplot, save_figure
+    from tfs.replay import relative_rmse, replay
 
     plt = pyplot()
 
