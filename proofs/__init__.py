@@ -8,7 +8,7 @@ Tiers
 * tier 1 (:mod:`proofs.tier1`, :mod:`proofs.certificates`): stored SOS certificates (searched with Drake by
   :mod:`proofs.sos`), re-checked exactly with ``fractions`` — one primitive for all G and tau in [15, 2000],
   one primitive in cascade with the computed-torque error, one primitive with a PD-servoed joint;
-* tier 2: per fitted piece, as it runs (:mod:`proofs.pieces`, exact in rationals, :mod:`proofs.exact_linear`):
+* tier 2: per fitted piece, as it runs (:mod:`proofs.pieces`, exact in rationals, :mod:`tfs.stability.exact`):
   the robot blocked at every hold angle, the ROS2 step at every step length (:mod:`proofs.step`), a PD servo and
   computed torque with :data:`tfs.params.SERVO_GAINS`, the unperturbed case through the primitive certificate
   (:mod:`proofs.coverage`); :func:`proofs.tier2.verify_model` for a model; and the signed-weight counterexample.

@@ -8,7 +8,7 @@ the linearisation at its equilibrium (Lyapunov's indirect method: Hurwitz gives 
 an eigenvalue with Re > 0 instability):
 
 * **blocked**: theta_R held at any angle of the DOF's hold interval (:func:`hold_interval`). The Jacobian of the
-  graph there is A(alpha) (:mod:`proofs.exact_linear`; :func:`structure_obligation` checks it on the tape, in
+  graph there is A(alpha) (:mod:`tfs.stability.exact`; :func:`structure_obligation` checks it on the tape, in
   every parameter and the hold): PROVED by the hold-free Lyapunov certificate (every hold at once), REFUTED by
   a hold of the interval whose characteristic polynomial has a root with Re > 0 (Routh's count, exact), OPEN
   otherwise, with the reason.
@@ -27,15 +27,18 @@ from __future__ import annotations
 import functools
 import math
 import time
-from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
 
 from tfs.params import SERVO_GAINS, ServoGains
+from tfs.stability import exact as X
+from tfs.stability.jacobians import jacobian_functions
+from tfs.stability.pieces import (PieceSystem, blocked_matrix, computed_torque_rhp_counts,
+                                  fit_piece_candidate, fit_piece_proved, hold_free_certificate, servo_decision)
 
-from . import exact_linear as X
 from .obligations import Certificate, Obligation, Verdict, lemma_obligation, tool_versions
+from .step import ros2_a_stable
 from .tape import replay
 
 __all__ = ["PieceSystem", "hold_interval", "model_piece_systems", "decide_blocked", "decide_servo",
@@ -54,32 +57,6 @@ SCAN_POINTS = 64
 """Holds (geometric in alpha) scanned for an unstable one when no hold-free certificate is found."""
 
 
-@dataclass(frozen=True)
-class PieceSystem:
-    """The system one fitted piece runs, in the piece's displacement coordinates (theta = theta_switch + w.x).
-
-    Attributes: ``weights``, ``tau`` (N,) [-], [1/s]; ``G`` [rad] (goal - theta at the switch); ``gamma`` [-],
-    ``eps`` [rad^2], ``beta``, ``mu`` [1/s]; ``theta_switch_rad``: the plan's angle at the switch (absolute);
-    ``hold_rad``: (lo, hi), the absolute angles the robot may be blocked at.
-    """
-
-    weights: np.ndarray
-    tau: np.ndarray
-    G: float
-    gamma: float
-    eps: float
-    beta: float
-    mu: float
-    theta_switch_rad: float
-    hold_rad: tuple
-
-    @classmethod
-    def from_params(cls, weights, params, *, G: float, theta_switch_rad: float, hold_rad) -> "PieceSystem":
-        return cls(weights=np.asarray(weights, dtype=float), tau=np.asarray(params.tau, dtype=float), G=float(G),
-                   gamma=params.gamma, eps=params.eps, beta=params.beta, mu=params.mu,
-                   theta_switch_rad=float(theta_switch_rad), hold_rad=(float(hold_rad[0]), float(hold_rad[1])))
-
-
 # ------------------------------------------------------------------------------------------ the graph's structure
 @functools.lru_cache(maxsize=8)
 def _structure(n: int) -> tuple[bool, dict]:
@@ -89,9 +66,7 @@ def _structure(n: int) -> tuple[bool, dict]:
     The blocked Jacobian is replayed at x_i = c, theta_R = h with c and h free: each entry must equal the
     structured one plus ``tau_i (2 c / (G^2 + eps)) b(c, h)`` on the diagonal of d v'/d x, b the bracket of eq. (1),
     and b(c(h), h) = 0 at c(h) = (beta G + mu h)/(beta + mu sum w)."""
-    from .tier2 import _jac_functions
-
-    Jb, Js = _jac_functions(n)
+    Jb, Js = jacobian_functions(n)
     c, h, G, gam, eps, beta, mu, kp, kd = sp.symbols("c h G gamma eps beta mu Kp Kd", real=True)
     w = sp.symbols(f"w0:{n}", real=True)
     tau = sp.symbols(f"tau0:{n}", positive=True)
@@ -178,13 +153,6 @@ def _alpha_range(sys: PieceSystem):
     return gam + c2_min / d, gam + max(c_lo * c_lo, c_hi * c_hi) / d, (h_lo, h_hi)
 
 
-def _A(alpha: float, sys: PieceSystem) -> np.ndarray:
-    n = sys.weights.size
-    T = np.diag(sys.tau)
-    K = sys.beta * np.eye(n) + sys.mu * np.outer(np.ones(n), sys.weights)
-    return np.block([[np.zeros((n, n)), np.eye(n)], [-alpha * T @ K, -alpha * T]])
-
-
 def _hold_for_alpha(sys: PieceSystem, alpha: float, h_lo: float, h_hi: float) -> float | None:
     """A hold (piece coordinates, float) inside [h_lo, h_hi] whose alpha is ``alpha`` (to round-off)."""
     s = float(np.sum(sys.weights))
@@ -203,17 +171,15 @@ def decide_blocked(sys: PieceSystem):
     a_lo, a_hi, (h_lo, h_hi) = _alpha_range(sys)
     ev = {"alpha_range": [float(a_lo), float(a_hi)], "hold_rad": list(sys.hold_rad),
           "theta_switch_rad": sys.theta_switch_rad, "G": sys.G}
-    u = X.search_hold_free_u(sys.weights, sys.tau, sys.beta, sys.mu)
-    if u is not None:
-        Q = X.hold_free_Q(u, sys.weights, sys.tau, sys.beta, sys.mu)
-        ok, cev = X.check_hold_free(Q, sys.weights, sys.tau, sys.beta, sys.mu)
-        if ok:
+    check = hold_free_certificate(sys)
+    if check is not None:
+        if check.ok:
             return Verdict.PROVED, {**ev, "certificate": "hold-free Lyapunov (every hold, every alpha > 0)",
-                                    "u": [float(x) for x in u], **cev}, None
-        ev["hold_free_check"] = cev
+                                    "u": [float(x) for x in check.u], **check.evidence}, None
+        ev["hold_free_check"] = check.evidence
     # no certificate: look for an unstable hold of the interval, decided exactly
     alphas = np.geomspace(float(a_lo), float(a_hi), SCAN_POINTS) if a_hi > a_lo else np.array([float(a_lo)])
-    re = np.array([np.linalg.eigvals(_A(a, sys)).real.max() for a in alphas])
+    re = np.array([np.linalg.eigvals(blocked_matrix(a, sys)).real.max() for a in alphas])
     order = np.argsort(-re)
     for k in order[:4]:
         if re[k] <= 0:
@@ -233,22 +199,15 @@ def decide_blocked(sys: PieceSystem):
                           "max_re_lambda_scanned": float(re.max())}, None
 
 
-def _alpha_at_goal(sys: PieceSystem):
-    G = X.exact(sys.G)
-    return X.exact(sys.gamma) + G * G / (G * G + X.exact(sys.eps))
-
-
 def decide_servo(sys: PieceSystem, gains: ServoGains = SERVO_GAINS):
     """(verdict, evidence, witness) for the PD-servoed joint (module docstring): an exactly checked Lyapunov matrix,
-    else Routh's count on the exact characteristic polynomial."""
-    alpha = _alpha_at_goal(sys)
+    else Routh's count on the exact characteristic polynomial (:func:`tfs.stability.pieces.servo_decision`)."""
     ev = {"Kp": gains.kp_per_s2, "Kd": gains.kd_per_s, "G": sys.G}
-    args = (sys.weights, sys.tau, sys.beta, sys.mu, gains.kp_per_s2, gains.kd_per_s)
-    if X.servo_lyapunov_hurwitz(alpha, *args):
+    decision = servo_decision(sys, gains)
+    if decision.lyapunov:
         return Verdict.PROVED, {**ev, "certificate": "P > 0 and -(J^T P + P J) > 0, exact"}, None
-    cp = X.servo_charpoly(alpha, *args)
-    n_rhp = X.routh_rhp_count(cp)
-    ev["degree"] = len(cp) - 1
+    n_rhp = decision.rhp_roots
+    ev["degree"] = decision.degree
     if n_rhp == 0:
         return Verdict.PROVED, {**ev, "routh": "no sign change: Hurwitz"}, None
     if n_rhp is None:
@@ -259,11 +218,7 @@ def decide_servo(sys: PieceSystem, gains: ServoGains = SERVO_GAINS):
 
 def decide_computed_torque(sys: PieceSystem, gains: ServoGains = SERVO_GAINS):
     """(verdict, evidence, witness) for the computed-torque loop (module docstring: block triangular)."""
-    d = [X.exact(t) * _alpha_at_goal(sys) for t in sys.tau]
-    beta = X.exact(sys.beta)
-    kp, kd = X.exact(gains.kp_per_s2), X.exact(gains.kd_per_s)
-    quads = [[kp, kd, 1]] + [[beta * di, di, 1] for di in d]
-    counts = [X.routh_rhp_count(q) for q in quads]
+    counts = computed_torque_rhp_counts(sys, gains)
     ev = {"Kp": gains.kp_per_s2, "Kd": gains.kd_per_s,
           "factors": "s^2 + Kd s + Kp and s^2 + d_i s + beta d_i, d_i = tau_i a(G)"}
     if all(c == 0 for c in counts):
@@ -309,9 +264,7 @@ def _step_certificate(blocked: Verdict, where: str, versions: dict) -> Certifica
     """The discrete step (:mod:`proofs.step`): the blocked piece's ROS2 step contracts its linearisation for every
     step length when the piece is PROVED and ROS2 is A-stable; a REFUTED piece's unstable root makes short
     steps expand (|R(h lambda)| ~ |1 + h lambda| > 1)."""
-    from .step import _a_stable
-
-    a_stable, ev = _a_stable()
+    a_stable, ev = ros2_a_stable()
     if blocked is Verdict.PROVED and a_stable:
         verdict = Verdict.PROVED
     elif blocked is Verdict.REFUTED:
@@ -367,40 +320,3 @@ def verify_model_pieces(model, *, gains: ServoGains = SERVO_GAINS) -> list[Certi
     for k, name, j, sys in model_piece_systems(model):
         out += piece_certificates(sys, f"piece[segment {k}, {name}, {j}]", gains=gains)
     return out
-
-
-def _servo_matrix(sys: PieceSystem, gains: ServoGains) -> np.ndarray:
-    a = sys.gamma + sys.G**2 / (sys.G**2 + sys.eps)
-    return X.servo_matrix_float(a, sys.weights, sys.tau, sys.beta, sys.mu, gains.kp_per_s2, gains.kd_per_s)
-
-
-PREFILTER_ALPHAS = (1e-3, 1e-1, 1e1, 1e3)
-"""alpha values at which the fit's safeguard first looks at float eigenvalues: a piece unstable at one of them has
-no hold-free certificate (it would be Hurwitz for every alpha > 0), so the exact steps are skipped."""
-
-
-def fit_piece_candidate(w, G: float, params, *, gains: ServoGains = SERVO_GAINS) -> bool:
-    """The fit's float screening: False when float eigenvalues rule the piece out (unstable at one of
-    :data:`PREFILTER_ALPHAS` x gamma, or with the PD servo) or no hold-free certificate is found in floats; True
-    means the exact check (:func:`fit_piece_proved`) is worth making. Proves nothing itself."""
-    sys = PieceSystem.from_params(w, params, G=G, theta_switch_rad=0.0, hold_rad=(0.0, 0.0))
-    if sys.beta + sys.mu * float(np.sum(sys.weights)) <= 0:
-        return False
-    for J in [_A(sys.gamma * a, sys) for a in PREFILTER_ALPHAS] + [_servo_matrix(sys, gains)]:
-        if np.linalg.eigvals(J).real.max() >= 0:
-            return False
-    return X.search_hold_free_u(sys.weights, sys.tau, sys.beta, sys.mu) is not None
-
-
-def fit_piece_proved(w, G: float, params, *, gains: ServoGains = SERVO_GAINS) -> bool:
-    """The fit's safeguard: True when the piece with weights ``w``, goal displacement G [rad] and ``params`` is
-    PROVED in all three cases. The blocked case needs the hold-free certificate (every hold angle), so it does not
-    depend on where the piece starts; exact, as in ``tfs verify`` (float eigenvalues only rule pieces out early)."""
-    if not fit_piece_candidate(w, G, params, gains=gains):
-        return False
-    sys = PieceSystem.from_params(w, params, G=G, theta_switch_rad=0.0, hold_rad=(0.0, 0.0))
-    u = X.search_hold_free_u(sys.weights, sys.tau, sys.beta, sys.mu)
-    if not X.check_hold_free(X.hold_free_Q(u, sys.weights, sys.tau, sys.beta, sys.mu), sys.weights, sys.tau,
-                             sys.beta, sys.mu)[0]:
-        return False
-    return decide_servo(sys, gains)[0] is Verdict.PROVED and decide_computed_torque(sys, gains)[0] is Verdict.PROVED

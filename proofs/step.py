@@ -29,7 +29,7 @@ from tfs.stepper import GAMMA_ROS2, ros2_step_function
 from .obligations import Obligation, lemma_obligation
 from .tape import exact_rational, replay
 
-__all__ = ["stability_function", "stability_function_obligation", "step_identity"]
+__all__ = ["stability_function", "stability_function_obligation", "step_identity", "ros2_a_stable"]
 
 
 def stability_function(z, g=None):
@@ -39,7 +39,16 @@ def stability_function(z, g=None):
 
 
 @functools.lru_cache(maxsize=1)
-def _a_stable() -> tuple[bool, dict]:
+def ros2_a_stable() -> tuple[bool, dict]:
+    """Whether |R(z)| < 1 on Re z < 0 for the stepper's ROS2, decided exactly (module docstring).
+
+    Returns
+    -------
+    ok : bool
+        True when R's only pole is 1/g > 0, |D(iy)|^2 - |N(iy)|^2 >= 0 for every real y and |R(infinity)| < 1.
+    evidence : dict
+        g, the polynomial E(y) = |D(iy)|^2 - |N(iy)|^2 and R(infinity), or the failed condition.
+    """
     g = exact_rational(GAMMA_ROS2)
     z = sp.Symbol("z")
     y = sp.Symbol("y", real=True)
@@ -69,7 +78,7 @@ def stability_function_obligation() -> Obligation:
         assumptions=("g = the double GAMMA_ROS2, exactly", "the step's linearisation is R(hJ) (step_identity)"),
         parameter_range="every h > 0",
         method="exact: |D(iy)|^2 - |N(iy)|^2 >= 0 (coefficients or Sturm), |R(inf)| < 1, pole at 1/g > 0",
-        holds=_a_stable,
+        holds=ros2_a_stable,
     )
 
 
@@ -84,7 +93,7 @@ def _step_jacobian(n: int) -> ca.Function:
 
 def step_identity(w, tau, G, hold, gamma, eps, beta, mu, h) -> bool:
     """True when the derivative of the step graph at the blocked equilibrium equals R(h J) exactly, at these
-    (rational) values; J the structured Jacobian A(alpha) (:mod:`proofs.exact_linear`)."""
+    (rational) values; J the structured Jacobian A(alpha) (:mod:`tfs.stability.exact`)."""
     q = [exact_rational(v) if not isinstance(v, sp.Basic) else v for v in (G, hold, gamma, eps, beta, mu, h)]
     G, hold, gamma, eps, beta, mu, h = q
     w = [exact_rational(v) for v in w]

@@ -4,7 +4,7 @@ The polynomial vector fields come from the CasADi graph of :mod:`tfs.dynamics`: 
 ``primitive_function()`` is replayed into sympy (:mod:`proofs.tape`), multiplied by the positive time rescaling
 ``r = (G**2 + eps)/eps`` (this clears the gain's denominator and changes no sign of V'), and its coefficients are
 extracted exactly. The robot side (the computed-torque tracking error, the PD-servoed joint) is a small CasADi
-SX Function defined here, replayed the same way.
+SX Function (:func:`tfs.dynamics.robot_function`), replayed the same way.
 
 Systems (state z, every one with theta = x: one primitive, w = 1):
 
@@ -24,11 +24,11 @@ from __future__ import annotations
 import functools
 from fractions import Fraction
 
-import casadi as ca
 import sympy as sp
 
-from tfs.dynamics import primitive_function
+from tfs.dynamics import primitive_function, robot_function
 from tfs.params import PAPER, TFSParams
+from tfs.stability.jacobians import SCREENING_GAINS
 
 from . import certificates as C
 from .obligations import Obligation, Verdict
@@ -37,26 +37,14 @@ from .tier0 import exact_param
 
 __all__ = ["SYSTEMS", "graph_field", "tier1_obligations", "CERTIFICATE_FILES", "certified_text"]
 
-KP_DEFAULT, KD_DEFAULT = 400.0, 40.0
+KP_DEFAULT, KD_DEFAULT = SCREENING_GAINS.kp_per_s2, SCREENING_GAINS.kd_per_s
+"""The PD gains the stored certificates were searched for [1/s^2], [1/s]."""
 
 SYSTEMS = {
     "primitive": {"variables": ["xb", "v", "G"], "state": ["xb", "v"]},
     "computed_torque": {"variables": ["xb", "v", "e", "ed", "G"], "state": ["xb", "v", "e", "ed"]},
     "pd_servo": {"variables": ["xb", "v", "qb", "qd", "G"], "state": ["xb", "v", "qb", "qd"]},
 }
-
-
-@functools.lru_cache(maxsize=None)
-def _robot_function(kind: str) -> ca.Function:
-    """The robot side as an SX Function: ``(p, pd, theta, Kp, Kd) -> pdd``."""
-    p, pd, theta, kp, kd = (ca.SX.sym(n) for n in ("p", "pd", "theta", "Kp", "Kd"))
-    if kind == "computed_torque":  # p = e: tracking error of the computed-torque loop
-        pdd = -kd * pd - kp * p
-    elif kind == "pd_servo":  # p = q: joint angle under a PD servo towards theta
-        pdd = kp * (theta - p) - kd * pd
-    else:
-        raise ValueError(f"unknown robot kind {kind!r}")
-    return ca.Function(f"robot_{kind}", [p, pd, theta, kp, kd], [pdd], ["p", "pd", "theta", "Kp", "Kd"], ["pdd"])
 
 
 def graph_field(system: str, gamma, eps, beta, mu, *, kp=KP_DEFAULT, kd=KD_DEFAULT, G_value=None) -> dict:
@@ -82,12 +70,12 @@ def graph_field(system: str, gamma, eps, beta, mu, *, kp=KP_DEFAULT, kd=KD_DEFAU
     elif system == "computed_torque":
         e, ed = syms[2], syms[3]
         xd, vd = (o[0] for o in replay(pf, [x, v, G, x + e, x, tau, gamma, eps, beta, mu]))
-        (edd,) = replay(_robot_function("computed_torque"), [e, ed, x, kp, kd])[0]
+        (edd,) = replay(robot_function("computed_torque"), [e, ed, x, kp, kd])[0]
         f = [xd, vd, ed, edd]
     else:
         qb, qd = syms[2], syms[3]
         xd, vd = (o[0] for o in replay(pf, [x, v, G, qb + G, x, tau, gamma, eps, beta, mu]))
-        (qdd,) = replay(_robot_function("pd_servo"), [qb + G, qd, x, kp, kd])[0]
+        (qdd,) = replay(robot_function("pd_servo"), [qb + G, qd, x, kp, kd])[0]
         f = [xd, vd, qd, qdd]
     r = (G**2 + eps) / eps  # positive; scaled so that r = 1 at G = 0 (better conditioned SOS programs)
     if G_value is not None:

@@ -4,8 +4,8 @@ per-piece verdicts of a fitted model (:mod:`proofs.pieces`; the float functions 
 With the mu-coupling active (theta_R from the robot, not theta itself) the primitives of one DOF no longer
 decouple, and stability depends on the weight vector: positive weights are fine, signed weights (which a
 least-squares fit produces) can destabilise the mixture. So each fitted weight vector is checked, here by the
-eigenvalues of the Jacobian of the CasADi graph (``casadi.jacobian`` of :func:`tfs.dynamics.dof_function`) at
-the equilibrium:
+eigenvalues of the Jacobian of the CasADi graph (:func:`tfs.stability.mixture_jacobians`, the fit's screening
+:func:`tfs.stability.weights_locally_stable`) at the equilibrium:
 
 * robot blocked (theta_R held, by default at the segment's start, 0 in displacement coordinates), state (x, v);
 * robot under a PD servo, q'' = Kp (theta - q) - Kd q', theta_R = q; state (x, v, q, q').
@@ -20,97 +20,23 @@ from __future__ import annotations
 import functools
 import time
 
-import casadi as ca
 import numpy as np
 import sympy as sp
 
-from tfs.codegen import compiled_functions
-from tfs.dynamics import dof_function
 from tfs.params import PAPER, TFSParams
+from tfs.stability.jacobians import RE_TOL, jacobian_functions, mixture_jacobians, weights_locally_stable
 
 from .obligations import Certificate, Obligation, Verdict, tool_versions
 from .tape import replay
 from .tier0 import exact_param
-from .tier1 import KD_DEFAULT, KP_DEFAULT, _robot_function
+from .tier1 import KD_DEFAULT, KP_DEFAULT
 
 __all__ = ["verify_model", "weights_locally_stable", "verify_model_weights", "mixture_jacobians", "signed_weight_obligation", "SUM_W_RTOL",
            "COUNTEREXAMPLE"]
 
 SUM_W_RTOL = 1e-9  # sum w = 1 "to round-off": relative to sum |w| (a fit's KKT solution meets it to ~1e-12)
-RE_TOL = 1e-9  # an eigenvalue real part counts as > 0 above this (scaled by the spectral radius)
 
 COUNTEREXAMPLE = {"w": (5.0, -4.0), "tau": (15.0, 150.0), "G": 1.0}
-
-
-@functools.lru_cache(maxsize=64)
-def _jac_functions(n: int) -> tuple[ca.Function, ca.Function]:
-    """Jacobians of the mixture (robot blocked) and of the mixture + PD servo, from the graphs."""
-    f = dof_function(n, feedback=True)
-    x, v, w, tau = (ca.SX.sym(s, n) for s in ("x", "v", "w", "tau"))
-    G, thR, gamma, eps, beta, mu, q, qd, kp, kd = (
-        ca.SX.sym(s) for s in ("G", "theta_R", "gamma", "eps", "beta", "mu", "q", "qd", "Kp", "Kd"))
-    pars = [w, G, tau, gamma, eps, beta, mu]
-    xd, vd, theta, _ = f(x, v, w, G, thR, tau, gamma, eps, beta, mu)
-    z = ca.vertcat(x, v)
-    J_blocked = ca.Function("J_blocked", [x, v, thR] + pars, [ca.densify(ca.jacobian(ca.vertcat(xd, vd), z))])
-    xd2, vd2, theta2, _ = f(x, v, w, G, q, tau, gamma, eps, beta, mu)
-    qdd = _robot_function("pd_servo")(q, qd, theta2, kp, kd)
-    z2 = ca.vertcat(x, v, q, qd)
-    J_servo = ca.Function("J_servo", [x, v, q, qd] + pars + [kp, kd],
-                          [ca.densify(ca.jacobian(ca.vertcat(xd2, vd2, qd, qdd), z2))])
-    return J_blocked, J_servo
-
-
-@functools.lru_cache(maxsize=64)
-def _jac_evaluators(n: int):
-    """The two Jacobians as callables returning ndarrays: the graphs' generated C code (a fit checks every piece,
-    thousands per recording set), or CasADi's evaluation of the same graphs without a C compiler."""
-    funcs = _jac_functions(n)
-    compiled = compiled_functions(f"tfs_tier2_jac_n{n}", funcs, what="the tier-2 Jacobians")
-    if compiled is not None:
-        return tuple(lambda *a, c=c: c(*a)[0] for c in compiled)
-    return tuple(lambda *a, f=f: np.array(f(*a)) for f in funcs)
-
-
-def _equilibria(w, G, beta, mu, theta_R):
-    """Blocked robot, theta_R held: all x_i = c = (beta G + mu theta_R)/(beta + mu sum w). Servo: x_i = G, q = sum(w) G."""
-    s = float(np.sum(w))
-    c = (beta * G + mu * theta_R) / (beta + mu * s) if beta + mu * s != 0 else np.nan
-    return c, s * G
-
-
-def mixture_jacobians(w, tau, G, params: TFSParams = PAPER, *, kp=KP_DEFAULT, kd=KD_DEFAULT, theta_R_blocked=0.0):
-    """Jacobians (blocked robot, PD servo) at the equilibrium.
-
-    Parameters
-    ----------
-    w, tau : array_like, shape (N,) — weights [-], time constants [1/s]
-    G : float — goal displacement [rad]
-    theta_R_blocked : float — where the blocked robot is held [rad] (default 0: the segment's start posture)
-    Returns ``(J_blocked (2N, 2N), J_servo (2N+2, 2N+2))`` as ndarrays.
-    """
-    w = np.asarray(w, dtype=float)
-    tau = np.asarray(tau, dtype=float)
-    n = w.size
-    Jb, Js = _jac_evaluators(n)
-    c, theta_s = _equilibria(w, G, params.beta, params.mu, theta_R_blocked)
-    pars = [w, G, tau, params.gamma, params.eps, params.beta, params.mu]
-    jb = Jb(np.full(n, c), np.zeros(n), theta_R_blocked, *pars)
-    js = Js(np.full(n, G), np.zeros(n), theta_s, 0.0, *pars, kp, kd)
-    return jb, js
-
-
-def weights_locally_stable(w, G, params: TFSParams = PAPER, *, kp=KP_DEFAULT, kd=KD_DEFAULT, tau=None) -> bool:
-    """True when the mu-coupled mixture with weights ``w`` (N,) and goal displacement G [rad] has a stable
-    linearisation both with the robot blocked (theta_R held at the start) and in feedback with a PD servo
-    (the test of :func:`verify_model_weights`, as a predicate for fitting)."""
-    tau = params.tau if tau is None else tau
-    jb, js = mixture_jacobians(w, tau, G, params, kp=kp, kd=kd)
-    for J in (jb, js):
-        lam = np.linalg.eigvals(J)
-        if not np.all(np.isfinite(lam)) or lam.real.max() > RE_TOL * max(1.0, float(np.abs(lam).max())):
-            return False
-    return True
 
 
 def _rate_report(J):
@@ -217,7 +143,7 @@ def _decide_counterexample(params: TFSParams, kp, kd):
     re_b, lam_b = _rate_report(jb)
     re_s, lam_s = _rate_report(js)
     # Exact: the Jacobian graph replayed with rational inputs, its characteristic polynomial, Routh-Hurwitz.
-    Jb, _ = _jac_functions(2)
+    Jb, _ = jacobian_functions(2)
     r = [exact_param(c) for c in (params.gamma, params.eps, params.beta, params.mu)]
     wq = [exact_param(c) for c in w]
     tq = [exact_param(c) for c in taus]

@@ -155,7 +155,7 @@ def _our_csv(path, rec, *, time_scale=1.0, with_time=True):
     (lambda p, rec: p.write_bytes(b"\x00" * 5000), [], "binary data"),
 ], ids=["time-in-ms", "rate-1e5", "latin-1", "binary"])
 def test_recordings_that_cannot_be_right_name_the_file(work, capsys, monkeypatch, make, extra, message):
-    import tfs.model
+    import tfs.model.fit
 
     rec = load_recording(work / RECORDING)
     p = work / "rec.csv"
@@ -164,7 +164,7 @@ def test_recordings_that_cannot_be_right_name_the_file(work, capsys, monkeypatch
     def no_fit(*args, **kwargs):
         raise AssertionError("the fit ran on a recording that should be refused before it")
 
-    monkeypatch.setattr(tfs.model, "_fit_dof", no_fit)  # refused up front, before any DOF is fitted
+    monkeypatch.setattr(tfs.model.fit, "fit_dof", no_fit)  # refused up front, before any DOF is fitted
     code, err = run_cli(["fit", p, "-o", work / "o.json", *extra], capsys)
     assert code == 1
     line = one_line_error(err)

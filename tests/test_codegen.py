@@ -4,7 +4,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from proofs.tier2 import _jac_evaluators, _jac_functions
+from tfs.stability.jacobians import jacobian_evaluators as _jac_evaluators, jacobian_functions as _jac_functions
 from tfs.codegen import CompiledFunction, compile_library, compiler
 from tfs.params import PAPER
 

@@ -8,9 +8,10 @@ import pytest
 
 from tfs import __version__
 from tfs.datasets import bundled, iter_arm_recordings, load_recording
-from tfs.model import (DEFAULT_FIT, MODEL_FORMAT, MODEL_VERSION, FitError, FitWarning, ModelError, Piece, _fit_dof_once,
+from tfs.model import (DEFAULT_FIT, MODEL_FORMAT, MODEL_VERSION, FitError, FitWarning, ModelError, Piece,
                        find_jumps, parameter_count,
                        fit_model, load_model, model_to_dict, piece_params, save_model, stretch_velocity)
+from tfs.model.fit_dof import fit_dof_once
 from tfs.params import PAPER
 from tfs.recording import Recording, RecordingWarning
 from tfs.replay import relative_rmse, replay, shape_correlation
@@ -310,11 +311,11 @@ def test_refinement_never_fits_a_range_worse_than_one_piece(drinking):
 
     qd = savgol_velocity(q, rec.rate_hz)
     cuts = np.array([0, q.size - 1])
-    one, plan1 = _fit_dof_once(q, qd, cuts, rec.rate_hz, PAPER, replace(DEFAULT_FIT, refine_tolerance_rel=1e9,
-                                                                        refine_tolerance_abs_rad=1e9), qd[0], 0.03)
-    many, plan = _fit_dof_once(q, qd, cuts, rec.rate_hz, PAPER, DEFAULT_FIT, qd[0], 0.03)
-    assert len(one) == 1 and len(many) > 1
-    assert np.sum((plan - q) ** 2) <= np.sum((plan1 - q) ** 2)
+    one = fit_dof_once(q, qd, cuts, rec.rate_hz, PAPER, replace(DEFAULT_FIT, refine_tolerance_rel=1e9,
+                                                                refine_tolerance_abs_rad=1e9), qd[0], 0.03)
+    many = fit_dof_once(q, qd, cuts, rec.rate_hz, PAPER, DEFAULT_FIT, qd[0], 0.03)
+    assert len(one.pieces) == 1 and len(many.pieces) > 1
+    assert np.sum((many.plan - q) ** 2) <= np.sum((one.plan - q) ** 2)
 
 
 @pytest.mark.parametrize("rel, dof", [

@@ -1,4 +1,4 @@
-"""Exact per-piece verdicts (proofs.pieces, proofs.exact_linear): formulas against numerics, witnesses against
+"""Exact per-piece verdicts (proofs.pieces, tfs.stability.exact): formulas against numerics, witnesses against
 simulation, and mutations of the dynamics that the checks must catch."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 import tfs.dynamics
 from proofs import Verdict
-from proofs import exact_linear as X
+from tfs.stability import exact as X
 from proofs.pieces import (PieceSystem, _structure, decide_blocked, decide_computed_torque, decide_servo,
                            fit_piece_proved, structure_obligation)
 from tfs.params import PAPER, SERVO_GAINS, TFSParams
@@ -127,19 +127,19 @@ def _mutated(monkeypatch, rhs):
     monkeypatch.setattr(tfs.dynamics, "primitive_rhs", rhs)
     for f in (tfs.dynamics.primitive_function, tfs.dynamics.dof_function, _structure):
         f.cache_clear()
-    from proofs import tier2
+    from tfs.stability import jacobians
 
-    tier2._jac_functions.cache_clear()
-    tier2._jac_evaluators.cache_clear()
+    jacobians.jacobian_functions.cache_clear()
+    jacobians.jacobian_evaluators.cache_clear()
 
 
 @pytest.fixture
 def restore_graphs():
     yield
-    from proofs import tier2
+    from tfs.stability import jacobians
 
-    for f in (tfs.dynamics.primitive_function, tfs.dynamics.dof_function, _structure, tier2._jac_functions,
-              tier2._jac_evaluators):
+    for f in (tfs.dynamics.primitive_function, tfs.dynamics.dof_function, _structure, jacobians.jacobian_functions,
+              jacobians.jacobian_evaluators):
         f.cache_clear()
 
 
@@ -176,7 +176,7 @@ def test_flipped_mu_changes_where_a_held_piece_settles(monkeypatch, restore_grap
 def test_fit_never_keeps_a_piece_the_exact_check_does_not_prove(monkeypatch, which):
     """The safeguard ends with the exact check: a screening that passes while the exact check fails still refuses
     (the DOF is refitted with exact checks, then no weights up to the largest ridge are proved: FitError)."""
-    import proofs.pieces as P
+    import tfs.stability.pieces as P
     from tfs.datasets import bundled, load_recording
     from tfs.model import FitError, FitSettings, fit_model
 

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from tfs import PAPER
 from tfs.stepper import Stepper, StepperError, reference_rollout
-from proofs.tier2 import weights_locally_stable
+from tfs.stability import weights_locally_stable
 from strategies import finite, fitted_pieces
 
 ROBOT_RATE_HZ = 420.0

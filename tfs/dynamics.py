@@ -29,6 +29,7 @@ __all__ = [
     "vector_field",
     "lyapunov_V",
     "lyapunov_function",
+    "robot_function",
 ]
 
 
@@ -128,3 +129,30 @@ def lyapunov_function() -> ca.Function:
     names = ["x", "v", "G", "tau", "gamma", "eps", "beta"]
     syms = [ca.SX.sym(n) for n in names]
     return ca.Function("tfs_lyapunov", syms, [lyapunov_V(*syms)], names, ["V"])
+
+
+@functools.lru_cache(maxsize=None)
+def robot_function(kind: str) -> ca.Function:
+    """The robot side of a closed loop as an SX Function ``(p, pd, theta, Kp, Kd) -> pdd``.
+
+    Parameters
+    ----------
+    kind : {"computed_torque", "pd_servo"}
+        ``"computed_torque"``: p is the tracking error e of the computed-torque loop,
+        :math:`\\ddot e = -K_d \\dot e - K_p e`; ``"pd_servo"``: p is the joint angle q of a PD-servoed joint
+        that follows the plan, :math:`\\ddot q = K_p (\\theta - q) - K_d \\dot q`.
+
+    Returns
+    -------
+    casadi.Function
+        ``robot_{kind}`` with inputs ``p, pd, theta, Kp, Kd`` and output ``pdd``; the fit's stability screening
+        (:mod:`tfs.stability`) and the proofs use this one graph.
+    """
+    p, pd, theta, kp, kd = (ca.SX.sym(n) for n in ("p", "pd", "theta", "Kp", "Kd"))
+    if kind == "computed_torque":  # p = e: tracking error of the computed-torque loop
+        pdd = -kd * pd - kp * p
+    elif kind == "pd_servo":  # p = q: joint angle under a PD servo towards theta
+        pdd = kp * (theta - p) - kd * pd
+    else:
+        raise ValueError(f"unknown robot kind {kind!r}")
+    return ca.Function(f"robot_{kind}", [p, pd, theta, kp, kd], [pdd], ["p", "pd", "theta", "Kp", "Kd"], ["pdd"])

@@ -3,7 +3,7 @@ count of right-half-plane roots, and a Lyapunov certificate that holds for every
 
 Notation (one DOF, N primitives, weights w, time constants T = diag(tau), K = beta I + mu 1 w^T). With the robot
 blocked at theta_R = h, the equilibrium is x_i = c = (beta G + mu h) / (beta + mu sum w) and the Jacobian of the
-graph there is (:func:`proofs.pieces.structure_obligation` checks this on the CasADi tape)::
+graph there is (the proofs package checks this on the CasADi tape)::
 
     A(alpha) = [[0, I], [-alpha T K, -alpha T]],      alpha = gamma + c^2 / (G^2 + eps) > 0,
 
@@ -36,7 +36,6 @@ from typing import Sequence
 
 import numpy as np
 
-from .certificates import CertificateError, ldl_pivots
 
 try:  # exact rationals and integers in C; the same values as Fraction and int
     from gmpy2 import gcd as _gmp_gcd, mpq as _rational, mpz as _int
@@ -49,7 +48,51 @@ except ImportError:  # pragma: no cover - gmpy2 is a dependency, Fraction is the
     _rational = Fraction
 
 __all__ = ["exact", "blocked_charpoly", "servo_charpoly", "routh_rhp_count", "hold_free_Q", "check_hold_free",
-           "search_hold_free_u", "positive_definite", "servo_matrix_float", "servo_lyapunov_hurwitz"]
+           "search_hold_free_u", "positive_definite", "ldl_pivots", "NotPositiveDefinite", "servo_matrix_float",
+           "servo_lyapunov_hurwitz"]
+
+
+class NotPositiveDefinite(ValueError):
+    """A symmetric matrix that :func:`ldl_pivots` cannot factor with positive pivots; the message says where."""
+
+
+def ldl_pivots(Q: list[list[Fraction]]) -> list[Fraction]:
+    """Exact LDL^T pivots of a symmetric matrix.
+
+    Parameters
+    ----------
+    Q : list of list of Fraction
+        A square matrix of exact rationals.
+
+    Returns
+    -------
+    list of Fraction
+        The pivots, every one > 0 (Q is then positive definite).
+
+    Raises
+    ------
+    NotPositiveDefinite
+        When Q is not symmetric or a pivot is <= 0.
+    """
+    n = len(Q)
+    A = [row[:] for row in Q]
+    for i in range(n):
+        for j in range(n):
+            if A[i][j] != A[j][i]:
+                raise NotPositiveDefinite(f"Gram matrix not symmetric at ({i}, {j})")
+    pivots = []
+    for kk in range(n):
+        d = A[kk][kk]
+        if d <= 0:
+            raise NotPositiveDefinite(f"Gram matrix not positive definite: pivot {kk} is {d}")
+        pivots.append(d)
+        for i in range(kk + 1, n):
+            if A[i][kk]:
+                f = A[i][kk] / d
+                for j in range(kk + 1, n):
+                    if A[kk][j]:
+                        A[i][j] -= f * A[kk][j]
+    return pivots
 
 
 def exact(value) -> Fraction:
@@ -219,7 +262,7 @@ def positive_definite(M: list) -> tuple[bool, str]:
         return True, ""
     try:
         ldl_pivots(M)
-    except CertificateError as exc:
+    except NotPositiveDefinite as exc:
         return False, str(exc)
     return True, ""
 

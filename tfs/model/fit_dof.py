@@ -1,0 +1,223 @@
+"""The fit of one DOF: its pieces, piece after piece, refined where they miss and checked for conditioning.
+
+* **sequential, with the replay's initial condition**: each piece starts from the plan's state at its switch
+  (:mod:`tfs.model.fit_piece`), so the fit corrects the drift of the previous pieces.
+* **adaptive refinement**: a piece whose RMSE exceeds ``refine_tolerance_rel`` x the DOF's range of motion is
+  split at its slowest interior sample and both halves refitted (no piece shorter than ``min_split_s``); the
+  split is kept only if the two halves fit the range better than the one piece (the second half starts from the
+  first's exit state, and a poor one can make a split worse).
+* **conditioning** (:func:`tfs.model.chain_gain`): while a DOF's chain amplifies a perturbation of its state by
+  more than ``perturbation_gain_max``, the DOF is refitted: with rows that pull every piece's exit-velocity
+  sensitivities towards 0 (``sensitivity_weight``, then 3x), then with the weights bounded tighter
+  (:data:`BOUNDED_WEIGHT_L1`), then with twice the shortest split, and so on; when no try meets the bound, the
+  try whose replay is expected closest to the recording is kept.
+* **the stability safeguard** of ``proved_pieces``: the tries screen their pieces in floats; should a kept piece
+  fail the exact check, the DOF is fitted again with every try decided exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..params import TFSParams
+from ..stability import pieces as safeguard
+from ..stepper import DEFAULT_TOLERANCE_RAD
+from .conditioning import chain_gain
+from .errors import FitError
+from .fit_piece import FittedPiece, fit_piece
+from .settings import FitSettings
+
+__all__ = ["DofFit", "fit_dof", "fit_dof_tries", "fit_dof_once", "pieces_proved", "BOUNDED_WEIGHT_L1",
+           "SAFE_WEIGHT_L1", "REPLAY_ERROR_PER_GAIN_RAD"]
+
+REPLAY_ERROR_PER_GAIN_RAD = 3.0 * DEFAULT_TOLERANCE_RAD
+"""The stepper's global error in a replay per unit of chain gain [rad]: about 3x its local tolerance (measured
+against cvodes on the paper's movement, tfs.stepper). The gain multiplies it into the replay's error."""
+
+BOUNDED_WEIGHT_L1 = (16.0, 8.0)
+"""sum |w| bounds of the refits tried after the sensitivity rows, before longer pieces (module docstring)."""
+
+SAFE_WEIGHT_L1 = 2.0
+"""sum |w| of the last-resort refit of a DOF whose chain no other try conditions (module docstring)."""
+
+
+@dataclass(frozen=True)
+class DofFit:
+    """The fit of one DOF.
+
+    Attributes
+    ----------
+    pieces : list of FittedPiece
+        The DOF's pieces, in order, tiling its samples.
+    plan : ndarray, shape (T,)
+        The plan the fit computed at every sample [rad].
+    """
+
+    pieces: list
+    plan: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Try:
+    """One try of :func:`fit_dof_tries`: its chain gain, its RMSE [rad] and its fit."""
+
+    gain: float
+    rmse: float
+    fit: DofFit
+
+
+@dataclass(frozen=True)
+class _RangeFit:
+    """The pieces over one range of samples: their plan, its sum of squared errors [rad^2] and the exit state."""
+
+    pieces: list
+    plan: np.ndarray
+    sse: float
+    theta_end: float
+    v_end: float
+
+
+def fit_dof(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings, v_start: float,
+            jumps: frozenset = frozenset(), *, noise_rad: float = 0.0) -> DofFit:
+    """:func:`fit_dof_tries`, and the stability safeguard's exact check of every piece kept.
+
+    The tries screen their pieces in floats (fast); should a kept piece fail the exact check, the DOF is fitted
+    again with every try decided exactly (no piece is kept unproved). Parameters as :func:`fit_dof_tries`.
+    """
+    fit = fit_dof_tries(q, qd, cuts, rate_hz, base, settings, v_start, jumps, noise_rad=noise_rad)
+    if settings.proved_pieces and not pieces_proved(fit.pieces, fit.plan):
+        fit = fit_dof_tries(q, qd, cuts, rate_hz, base, settings, v_start, jumps, noise_rad=noise_rad, exact=True)
+        if not pieces_proved(fit.pieces, fit.plan):  # pragma: no cover - every exact try was proved where made
+            raise FitError("a fitted piece failed the exact stability check after an exact refit")
+    return fit
+
+
+def pieces_proved(pieces, plan) -> bool:
+    """Whether every piece is proved stable exactly, at the fit's G = goal - plan[k0]."""
+    return all(safeguard.fit_piece_proved(p.weights, p.goal - float(plan[p.k0]), p.params) for p in pieces)
+
+
+def fit_dof_tries(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSettings, v_start: float,
+                  jumps: frozenset = frozenset(), *, noise_rad: float = 0.0, exact: bool = False) -> DofFit:
+    """Sequential fit of one DOF, checked for conditioning (module docstring).
+
+    Parameters
+    ----------
+    q, qd : ndarray, shape (T,)
+        The DOF's recorded angle [rad] and velocity [rad/s].
+    cuts : array_like of int
+        Sample indices no piece crosses (segment boundaries, the DOF's turning points, jumps), 0 and T - 1
+        included.
+    rate_hz : float
+        Sampling rate [Hz].
+    base : TFSParams
+        The model's base bank.
+    settings : FitSettings
+        The fit's settings.
+    v_start : float
+        The first piece's start velocity [rad/s].
+    jumps : frozenset of int
+        Sample intervals k (k to k + 1) that are jumps.
+    noise_rad : float
+        The noise left in the signal [rad]: a piece that fits within it is not split further.
+    exact : bool
+        The safeguard of ``proved_pieces`` decides each piece exactly.
+
+    Returns
+    -------
+    DofFit
+    """
+    rom = float(q.max() - q.min())
+    min_split_s = settings.min_split_s
+    cw = settings.sensitivity_weight
+    cs = (0.0, cw, 3 * cw) if cw > 0 else (0.0,)
+    ordinary = [(min_split_s * 2 ** k, c, settings) for k in range(5) for c in cs]
+    # weights bounded tighter: a chain of mixtures closer to convex carries a perturbation with less amplification
+    bounded = [(min_split_s, cs[-1], replace(settings, max_weight_l1=b)) for b in BOUNDED_WEIGHT_L1
+               if b < settings.max_weight_l1]
+    # last resort: weights held near a convex mixture, whose chains carry a perturbation without amplifying it
+    tries = ordinary[:len(cs)] + bounded + ordinary[len(cs):] + [
+        (min_split_s * 16, cs[-1], replace(settings, max_weight_l1=SAFE_WEIGHT_L1))]
+    floor = max(settings.refine_tolerance_rel * rom, settings.refine_tolerance_abs_rad, noise_rad)
+    tried = []
+    memo: dict = {}  # tries share pieces (the same range from the same state): each is fitted and mapped once
+    for min_split_s, c, s in tries:
+        fit = fit_dof_once(q, qd, cuts, rate_hz, base, s, v_start, min_split_s, jumps, c,
+                           noise_rad=noise_rad, memo=memo, exact=exact)
+        gain = 1.0 if len(fit.pieces) <= 1 else chain_gain(fit.pieces, float(q[0]), v_start, rate_hz, rom, memo=memo)
+        rmse = float(np.sqrt(np.mean((fit.plan - q) ** 2)))
+        if gain <= settings.perturbation_gain_max and (s is settings or rmse <= _enough(tried, floor)):
+            return fit
+        tried.append(_Try(gain=gain, rmse=rmse, fit=fit))
+    # no try met the bound within the accuracy of the others: among the tries accurate enough (within the
+    # refinement tolerance, or twice the best one that does not run away; the last resort's bounded weights
+    # condition every chain, but may fit far worse), the most accurate one that meets the bound; else the try whose
+    # replay is expected closest to the recording: its fit error plus the stepper's error amplified by its gain
+    finite = [t for t in tried if math.isfinite(t.gain)]
+    if not finite:
+        return min(tried, key=lambda t: t.rmse).fit
+    enough = _enough(finite, floor)
+    near = [t for t in finite if t.rmse <= enough + 1e-12]
+    meeting = [t for t in near if t.gain <= settings.perturbation_gain_max]
+    if meeting:
+        return min(meeting, key=lambda t: t.rmse).fit
+    return min(finite, key=lambda t: t.rmse + t.gain * REPLAY_ERROR_PER_GAIN_RAD).fit
+
+
+def _enough(tried, floor: float) -> float:
+    """The RMSE [rad] a try may have and still count as accurate: the floor (refinement tolerance, noise), or
+    twice the best of the tries that do not run away."""
+    finite = [t.rmse for t in tried if math.isfinite(t.gain)]
+    return max(2.0 * min(finite), floor) if finite else floor
+
+
+def fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, jumps=frozenset(),
+                 sensitivity: float = 0.0, *, noise_rad: float = 0.0, memo: dict | None = None,
+                 exact: bool = False) -> DofFit:
+    """One try of :func:`fit_dof_tries`: the pieces between the cuts, refined down to ``min_split_s`` [s].
+
+    ``sensitivity`` weighs the exit-sensitivity rows of every piece (:func:`tfs.model.fit_piece.fit_piece`);
+    ``memo`` keeps the pieces fitted for a range from a state between tries. Other parameters as
+    :func:`fit_dof_tries`.
+    """
+    plan = np.empty_like(q)
+    rom = float(q.max() - q.min())
+    tol = max(settings.refine_tolerance_rel * rom, settings.refine_tolerance_abs_rad, noise_rad)
+    min_split = max(2, int(round(min_split_s * rate_hz)))
+    memo = {} if memo is None else memo
+
+    def fit_range(k0, k1, th, thd) -> _RangeFit:
+        """Pieces over samples k0..k1 from the plan state (th, thd)."""
+        jump = k1 == k0 + 1 and k0 in jumps
+        key = ("piece", k0, k1, th, thd, sensitivity, id(settings), exact)
+        if key not in memo:
+            memo[key] = (settings, fit_piece(q[k0:k1 + 1], qd[k0:k1 + 1], th, thd, rate_hz, base, settings,
+                                             jump=jump, sensitivity=sensitivity, rom_rad=rom, exact=exact))
+        piece = memo[key][1]
+        seg = piece.plan
+        sse = float(np.sum((seg - q[k0:k1 + 1]) ** 2))
+        single = _RangeFit(pieces=[FittedPiece(k0=k0, k1=k1, goal=piece.goal, weights=piece.weights,
+                                               params=piece.params)],
+                           plan=seg, sse=sse, theta_end=float(seg[-1]), v_end=piece.v_end)
+        if math.sqrt(sse / (k1 - k0 + 1)) > tol and k1 - k0 >= 2 * min_split:
+            km = k0 + min_split + int(np.argmin(np.abs(qd[k0 + min_split:k1 - min_split + 1])))
+            left = fit_range(k0, km, th, thd)
+            right = fit_range(km, k1, left.theta_end, left.v_end)
+            # sample km ends the left part and starts the right one: counted once
+            split_sse = left.sse + right.sse - float((right.plan[0] - q[km]) ** 2)
+            if split_sse < sse:  # a split that fits worse (its second half starting from a poor state) is undone
+                return _RangeFit(pieces=left.pieces + right.pieces, plan=np.concatenate([left.plan, right.plan[1:]]),
+                                 sse=split_sse, theta_end=right.theta_end, v_end=right.v_end)
+        return single
+
+    th, thd = float(q[0]), float(v_start)
+    out = []
+    for k0, k1 in zip(cuts[:-1], cuts[1:]):
+        part = fit_range(int(k0), int(k1), th, thd)
+        th, thd = part.theta_end, part.v_end
+        plan[int(k0):int(k1) + 1] = part.plan
+        out.extend(part.pieces)
+    return DofFit(pieces=out, plan=plan)

@@ -1,0 +1,252 @@
+"""The exact stability decisions the fit needs for one piece, and the float screening that precedes them.
+
+A piece j of a DOF runs
+:math:`\\dot v_i = \\tau_i a(x_i) (-v_i + \\beta (G - x_i) + \\mu (\\theta_R - \\theta))` from the switch, with
+G = goal - theta(switch), its own eps, tau bank, beta, mu and weights. Three closed loops, each decided on the
+linearisation at its equilibrium (Lyapunov's indirect method):
+
+* **blocked**: theta_R held at any angle. The Jacobian there is A(alpha) (:mod:`tfs.stability.exact`); the
+  hold-free Lyapunov certificate (:func:`hold_free_certificate`) proves every hold at once.
+* **servo**: theta_R = q, :math:`\\ddot q = K_p (\\theta - q) - K_d \\dot q`; an exactly checked Lyapunov matrix,
+  else Routh's count on the exact characteristic polynomial at the equilibrium x_i = G
+  (:func:`servo_decision`).
+* **computed torque**: theta_R = theta + e, :math:`\\ddot e = -K_d \\dot e - K_p e`. The linearisation is block
+  triangular: its eigenvalues are those of e and of the unperturbed primitives,
+  :math:`s^2 + d_i s + \\beta d_i` with :math:`d_i = \\tau_i a(G)` (:func:`computed_torque_rhp_counts`).
+
+:func:`fit_piece_proved` is the safeguard of ``FitSettings(proved_pieces=True)``; the proofs package wraps the
+same decisions into certificates (with the hold interval, evidence and witnesses).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..params import SERVO_GAINS, ServoGains
+from . import exact as X
+
+__all__ = ["PieceSystem", "HoldFreeCheck", "ServoDecision", "alpha_at_goal", "blocked_matrix", "servo_matrix",
+           "hold_free_certificate", "servo_decision", "computed_torque_rhp_counts", "fit_piece_candidate",
+           "fit_piece_proved", "PREFILTER_ALPHAS"]
+
+
+@dataclass(frozen=True)
+class PieceSystem:
+    """The system one fitted piece runs, in the piece's displacement coordinates (theta = theta_switch + w.x).
+
+    Attributes
+    ----------
+    weights : ndarray, shape (N,)
+        w [-].
+    tau : ndarray, shape (N,)
+        Time constants [1/s].
+    G : float
+        Goal minus theta at the switch [rad].
+    gamma : float
+        [-].
+    eps : float
+        [rad^2].
+    beta, mu : float
+        [1/s].
+    theta_switch_rad : float
+        The plan's angle at the switch (absolute) [rad].
+    hold_rad : tuple of float
+        (lo, hi), the absolute angles the robot may be blocked at [rad].
+    """
+
+    weights: np.ndarray
+    tau: np.ndarray
+    G: float
+    gamma: float
+    eps: float
+    beta: float
+    mu: float
+    theta_switch_rad: float
+    hold_rad: tuple
+
+    @classmethod
+    def from_params(cls, weights, params, *, G: float, theta_switch_rad: float, hold_rad) -> "PieceSystem":
+        """The system of a piece with ``weights`` and :class:`tfs.params.TFSParams` ``params``."""
+        return cls(weights=np.asarray(weights, dtype=float), tau=np.asarray(params.tau, dtype=float), G=float(G),
+                   gamma=params.gamma, eps=params.eps, beta=params.beta, mu=params.mu,
+                   theta_switch_rad=float(theta_switch_rad), hold_rad=(float(hold_rad[0]), float(hold_rad[1])))
+
+
+@dataclass(frozen=True)
+class HoldFreeCheck:
+    """The hold-free Lyapunov certificate of a piece's blocked loop.
+
+    Attributes
+    ----------
+    u : ndarray, shape (N,)
+        The float vector the certificate's Q(u) is built from (:func:`tfs.stability.exact.hold_free_Q`).
+    ok : bool
+        Whether the exact check holds: then the blocked loop is stable at every hold angle.
+    evidence : dict
+        The exact check's evidence (the failed condition when not ``ok``).
+    """
+
+    u: np.ndarray
+    ok: bool
+    evidence: dict
+
+
+@dataclass(frozen=True)
+class ServoDecision:
+    """The exact decision of a piece's PD-servo loop.
+
+    Attributes
+    ----------
+    lyapunov : bool
+        An exactly checked Lyapunov matrix proves the loop's Jacobian Hurwitz.
+    degree : int or None
+        Degree of the characteristic polynomial Routh's count was taken on (None when ``lyapunov``).
+    rhp_roots : int or None
+        Its roots with positive real part (0: Hurwitz; None: a degenerate Routh array); 0 when ``lyapunov``.
+    """
+
+    lyapunov: bool
+    degree: int | None
+    rhp_roots: int | None
+
+    @property
+    def stable(self) -> bool:
+        """Whether the loop is proved locally asymptotically stable."""
+        return self.lyapunov or self.rhp_roots == 0
+
+
+def alpha_at_goal(sys: PieceSystem):
+    """The gain :math:`\\alpha = \\gamma + G^2 / (G^2 + \\epsilon)` at the equilibrium x_i = G, exact."""
+    G = X.exact(sys.G)
+    return X.exact(sys.gamma) + G * G / (G * G + X.exact(sys.eps))
+
+
+def blocked_matrix(alpha: float, sys: PieceSystem) -> np.ndarray:
+    """The blocked loop's Jacobian :math:`A(\\alpha) = [[0, I], [-\\alpha T K, -\\alpha T]]` in floats.
+
+    Parameters
+    ----------
+    alpha : float
+        The gain at the blocked equilibrium [-].
+    sys : PieceSystem
+        The piece.
+
+    Returns
+    -------
+    ndarray, shape (2N, 2N)
+    """
+    n = sys.weights.size
+    T = np.diag(sys.tau)
+    K = sys.beta * np.eye(n) + sys.mu * np.outer(np.ones(n), sys.weights)
+    return np.block([[np.zeros((n, n)), np.eye(n)], [-alpha * T @ K, -alpha * T]])
+
+
+def servo_matrix(sys: PieceSystem, gains: ServoGains) -> np.ndarray:
+    """The PD-servo loop's Jacobian at the equilibrium x_i = G, in floats, shape (2N + 2, 2N + 2)."""
+    a = sys.gamma + sys.G**2 / (sys.G**2 + sys.eps)
+    return X.servo_matrix_float(a, sys.weights, sys.tau, sys.beta, sys.mu, gains.kp_per_s2, gains.kd_per_s)
+
+
+def hold_free_certificate(sys: PieceSystem) -> HoldFreeCheck | None:
+    """The hold-free Lyapunov certificate of the blocked loop, checked exactly; None when none is found in floats."""
+    u = X.search_hold_free_u(sys.weights, sys.tau, sys.beta, sys.mu)
+    if u is None:
+        return None
+    Q = X.hold_free_Q(u, sys.weights, sys.tau, sys.beta, sys.mu)
+    ok, evidence = X.check_hold_free(Q, sys.weights, sys.tau, sys.beta, sys.mu)
+    return HoldFreeCheck(u=u, ok=ok, evidence=evidence)
+
+
+def servo_decision(sys: PieceSystem, gains: ServoGains = SERVO_GAINS) -> ServoDecision:
+    """The PD-servo loop decided exactly: a Lyapunov matrix, else Routh's count (module docstring)."""
+    alpha = alpha_at_goal(sys)
+    args = (sys.weights, sys.tau, sys.beta, sys.mu, gains.kp_per_s2, gains.kd_per_s)
+    if X.servo_lyapunov_hurwitz(alpha, *args):
+        return ServoDecision(lyapunov=True, degree=None, rhp_roots=0)
+    cp = X.servo_charpoly(alpha, *args)
+    return ServoDecision(lyapunov=False, degree=len(cp) - 1, rhp_roots=X.routh_rhp_count(cp))
+
+
+def computed_torque_rhp_counts(sys: PieceSystem, gains: ServoGains = SERVO_GAINS) -> list:
+    """Routh's counts of the computed-torque loop's factors (module docstring), exact.
+
+    Returns
+    -------
+    list of int or None
+        For :math:`s^2 + K_d s + K_p` and then each :math:`s^2 + d_i s + \\beta d_i`: its roots with positive
+        real part (None: degenerate). All 0: the loop is locally asymptotically stable.
+    """
+    d = [X.exact(t) * alpha_at_goal(sys) for t in sys.tau]
+    beta = X.exact(sys.beta)
+    kp, kd = X.exact(gains.kp_per_s2), X.exact(gains.kd_per_s)
+    quads = [[kp, kd, 1]] + [[beta * di, di, 1] for di in d]
+    return [X.routh_rhp_count(q) for q in quads]
+
+
+PREFILTER_ALPHAS = (1e-3, 1e-1, 1e1, 1e3)
+"""alpha values (times gamma) at which the fit's safeguard first looks at float eigenvalues: a piece unstable at
+one of them has no hold-free certificate (it would be Hurwitz for every alpha > 0), so the exact steps are
+skipped."""
+
+
+def fit_piece_candidate(w, G: float, params, *, gains: ServoGains = SERVO_GAINS) -> bool:
+    """The fit's float screening before the exact check; proves nothing itself.
+
+    Parameters
+    ----------
+    w : array_like, shape (N,)
+        Weights [-].
+    G : float
+        Goal displacement [rad].
+    params : TFSParams
+        The piece's parameters.
+    gains : ServoGains
+        The PD gains of the servo loop.
+
+    Returns
+    -------
+    bool
+        False when float eigenvalues rule the piece out (unstable at one of :data:`PREFILTER_ALPHAS` x gamma, or
+        with the PD servo) or no hold-free certificate is found in floats; True means the exact check
+        (:func:`fit_piece_proved`) is worth making.
+    """
+    sys = PieceSystem.from_params(w, params, G=G, theta_switch_rad=0.0, hold_rad=(0.0, 0.0))
+    if sys.beta + sys.mu * float(np.sum(sys.weights)) <= 0:
+        return False
+    for J in [blocked_matrix(sys.gamma * a, sys) for a in PREFILTER_ALPHAS] + [servo_matrix(sys, gains)]:
+        if np.linalg.eigvals(J).real.max() >= 0:
+            return False
+    return X.search_hold_free_u(sys.weights, sys.tau, sys.beta, sys.mu) is not None
+
+
+def fit_piece_proved(w, G: float, params, *, gains: ServoGains = SERVO_GAINS) -> bool:
+    """The fit's safeguard: whether the piece is proved stable in all three loops, exactly.
+
+    The blocked case needs the hold-free certificate (every hold angle), so it does not depend on where the piece
+    starts; the decisions are those ``tfs verify`` makes (float eigenvalues only rule pieces out early).
+
+    Parameters
+    ----------
+    w : array_like, shape (N,)
+        Weights [-].
+    G : float
+        Goal displacement [rad].
+    params : TFSParams
+        The piece's parameters.
+    gains : ServoGains
+        The PD gains of the servo and computed-torque loops.
+
+    Returns
+    -------
+    bool
+        True when the blocked, PD-servo and computed-torque loops are all proved.
+    """
+    if not fit_piece_candidate(w, G, params, gains=gains):
+        return False
+    sys = PieceSystem.from_params(w, params, G=G, theta_switch_rad=0.0, hold_rad=(0.0, 0.0))
+    check = hold_free_certificate(sys)
+    if check is None or not check.ok:
+        return False
+    return servo_decision(sys, gains).stable and all(c == 0 for c in computed_torque_rhp_counts(sys, gains))
