@@ -14,7 +14,7 @@ from tfs.model import (DEFAULT_FIT, MODEL_FORMAT, MODEL_VERSION, FitError, FitWa
 from tfs.model.fit_dof import fit_dof_once
 from tfs.params import PAPER
 from tfs.recording import Recording, RecordingWarning
-from tfs.replay import relative_rmse, replay, shape_correlation
+from tfs.replay import relative_rmse, replay
 
 # The fit of a bundled recording replayed at its own rate: the acceptance numbers of the issue are median
 # 0.2 %, p95 1 %, worst 3 % over the benchmark set; a single bundled trial must stay well inside the worst.
@@ -103,7 +103,7 @@ def test_new_final_goal_keeps_the_shape_and_reaches_the_goal(drinking, name, del
     last_pieces = len(m.segments[-1].pieces[d])
     for c1, c2 in list(zip(_piece_curves(m, p1, d), _piece_curves(m2, p2, d)))[-last_pieces:]:
         if np.ptp(c1) > 1e-3:
-            assert shape_correlation(c1, c2) > min_corr
+            assert np.corrcoef(c1, c2)[0, 1] > min_corr  # the same shape up to offset and scale
 
 
 def test_subgoal_change_moves_the_switch_posture(drinking):

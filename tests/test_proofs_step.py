@@ -8,6 +8,7 @@ import pytest
 import sympy as sp
 
 import tfs.stepper
+import tfs.stepper.scheme
 from proofs import Verdict
 from proofs.step import _step_jacobian, stability_function, stability_function_obligation, step_identity
 
@@ -35,7 +36,7 @@ def test_step_linearisation_is_R_of_hJ(point):
 
 
 def test_a_step_without_the_coupling_in_W_is_caught(monkeypatch):
-    original = tfs.stepper._jacobian_parts
+    original = tfs.stepper.scheme.jacobian_parts
 
     def parts_without_coupling(n, feedback):
         syms, parts = original(n, feedback)
@@ -46,7 +47,7 @@ def test_a_step_without_the_coupling_in_W_is_caught(monkeypatch):
 
         return syms, dropped
 
-    monkeypatch.setattr(tfs.stepper, "_jacobian_parts", parts_without_coupling)
+    monkeypatch.setattr(tfs.stepper.scheme, "jacobian_parts", parts_without_coupling)
     tfs.stepper.ros2_step_function.cache_clear()
     _step_jacobian.cache_clear()
     try:

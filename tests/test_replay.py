@@ -9,7 +9,7 @@ from hypothesis import example, given, strategies as st
 from tfs.datasets import bundled, load_recording
 from tfs.model import MovementModel, Piece, Segment, fit_model
 from tfs.params import PAPER
-from tfs.replay import DEFAULT_TOLERANCE_RAD, Planner, ReplayError, relative_rmse, replay, shape_correlation
+from tfs.replay import DEFAULT_TOLERANCE_RAD, Planner, ReplayError, relative_rmse, replay
 
 ATOL_SAME_MATH = 1e-12  # one stepping code, two drivers (compiled chunks vs per-tick planner)
 
@@ -182,21 +182,6 @@ def test_bad_options_are_refused(drinking):
             replay(m, rate_hz=rate)
         with pytest.raises(ReplayError, match="cannot be served"):
             Planner(m, rate_hz=rate)
-
-
-def test_shape_correlation():
-    x = np.linspace(0, 1, 50) ** 2
-    assert shape_correlation(x, 3 * x + 1) == pytest.approx(1.0)
-    assert shape_correlation(x, -x) == pytest.approx(-1.0)
-    assert shape_correlation(np.zeros(5), np.zeros(5)) == 1.0
-
-
-RATE_CONSISTENCY_RAD = np.deg2rad(0.01)
-"""Any rate's replay and the converged solution (cvodes per piece) agree to 0.01 deg."""
-
-ATOL_TWO_CUTS_RAD = 1e-5
-"""The planner cuts a period at every DOF's switch instants, the per-DOF replay only at the DOF's own: the same
-converged solution stepped in other steps (local tolerance 1e-7 rad, chain gain <= 100)."""
 
 
 def _converged(model, t_s):

@@ -153,25 +153,28 @@ def null_space_basis(n: int) -> np.ndarray:
     return Z
 
 
-def fit_constrained(Phi, y, *, ridge: float = 0.0, nonnegative: bool = False) -> np.ndarray:
-    """Least squares ``min ||Phi w - y||^2 + ridge ||w - 1/N||^2`` subject to ``sum(w) = 1`` exactly.
+def fit_constrained(Phi, y, *, ridge: float = 0.0) -> np.ndarray:
+    """Least squares with the weights summing to 1 exactly.
 
-    With ``nonnegative=True`` also ``w >= 0``: the mixture is a convex combination of its primitives. Then the
-    mu-coupled mixture with the robot blocked is stable (a quadratic Lyapunov certificate needs w_i > 0,
-    VERIFICATION.md), and a perturbation moves theta the same way as every primitive, instead of being
-    amplified by the differences of large signed weights. Solved by NNLS with the equality as a heavily weighted
-    row, then rescaled so that sum(w) = 1 exactly (rescaling keeps w >= 0).
+    .. math:: \\min_w \\|\\Phi w - y\\|^2 + \\rho \\|w - \\mathbf{1}/N\\|^2
+              \\quad \\text{s.t.} \\ \\textstyle\\sum_i w_i = 1
+
+    Solved in the constraint's null space (module docstring).
 
     Parameters
     ----------
-    Phi : ndarray, shape (T, N) — regressors (primitive velocities [rad/s]).
-    y : ndarray, shape (T,) — target (demonstrated velocity [rad/s]).
-    ridge : float — optional Tikhonov weight towards the uniform mixture (0: plain constrained LS).
+    Phi : ndarray, shape (T, N)
+        Regressors (primitive velocities [rad/s]).
+    y : ndarray, shape (T,)
+        Target (demonstrated velocity [rad/s]).
+    ridge : float
+        rho, an optional Tikhonov weight towards the uniform mixture (0: plain constrained least squares).
 
     Returns
     -------
-    w : ndarray, shape (N,), with ``sum(w) == 1`` to round-off. When the data do not determine w (e.g. all
-    regressors zero), the minimum-norm correction to the uniform mixture is returned.
+    w : ndarray, shape (N,)
+        ``sum(w) == 1`` to round-off. When the data do not determine w (e.g. all regressors zero), the
+        minimum-norm correction to the uniform mixture.
     """
     Phi = _as_signal("Phi", Phi, ndim=2)
     y = _as_signal("y", y)
@@ -183,8 +186,6 @@ def fit_constrained(Phi, y, *, ridge: float = 0.0, nonnegative: bool = False) ->
     w0 = np.full(N, 1.0 / N)
     if N == 1:
         return w0
-    if nonnegative:
-        return _fit_convex(Phi, y, ridge, w0)
     Z = null_space_basis(N)
     A = Phi @ Z
     b = y - Phi @ w0
@@ -193,24 +194,6 @@ def fit_constrained(Phi, y, *, ridge: float = 0.0, nonnegative: bool = False) ->
         b = np.concatenate([b, np.zeros(N - 1)])
     z, *_ = np.linalg.lstsq(A, b, rcond=None)
     return w0 + Z @ z
-
-
-def _fit_convex(Phi: np.ndarray, y: np.ndarray, ridge: float, w0: np.ndarray) -> np.ndarray:
-    from scipy.optimize import nnls
-
-    N = w0.size
-    scale = float(np.sqrt(np.mean(np.sum(Phi**2, axis=0)))) or 1.0
-    big = 1e4 * scale  # weight of the sum(w) = 1 row: its residual is then ~1e-8 of the data's
-    rows = [Phi, big * np.ones((1, N))]
-    rhs = [y, [big]]
-    if ridge > 0:
-        rows.append(np.sqrt(ridge) * np.eye(N))
-        rhs.append(np.sqrt(ridge) * w0)
-    w, _ = nnls(np.vstack(rows), np.concatenate(rhs), maxiter=50 * N)
-    total = w.sum()
-    if not total > 0:
-        return w0
-    return w / total
 
 
 @dataclass

@@ -38,7 +38,7 @@ from .primitive import PlanState
 from .driver import ChainPiece, grid_position, period_events, run_chain
 from .stepper import MAX_RATE_HZ, MIN_RATE_HZ, Stepper, StepperError
 
-__all__ = ["ReplayError", "Plan", "Planner", "replay", "relative_rmse", "shape_correlation", "POLICIES",
+__all__ = ["ReplayError", "Plan", "Planner", "replay", "relative_rmse", "POLICIES",
            "DEFAULT_TOLERANCE_RAD"]
 
 POLICIES = ("timed", "triggered")
@@ -391,19 +391,3 @@ def relative_rmse(recorded, planned) -> np.ndarray:
     rom = a.max(axis=0) - a.min(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(rom > 0, rmse / np.where(rom > 0, rom, 1.0), np.nan)
-
-
-def shape_correlation(a, b) -> float:
-    """Similarity of two 1-D curves after affine normalisation: Pearson correlation of ``a`` and ``b``.
-
-    1.0 means the same shape up to offset and (positive) scale; a mirrored shape gives -1. Curves that do
-    not move (zero variance) are the same shape only as each other: 1.0 if both are constant, else 0.0.
-    """
-    x = np.asarray(a, dtype=float).ravel()
-    y = np.asarray(b, dtype=float).ravel()
-    if x.shape != y.shape:
-        raise ReplayError(f"curves must have the same length, got {x.size} and {y.size}")
-    sx, sy = x.std(), y.std()
-    if sx == 0 or sy == 0:
-        return 1.0 if sx == sy else 0.0
-    return float(np.mean((x - x.mean()) * (y - y.mean())) / (sx * sy))
