@@ -36,8 +36,19 @@ round-off puts on-grid instants 1e-12 periods off; a real off-grid instant is at
 
 @dataclass(frozen=True)
 class ChainPiece:
-    """One piece of a DOF's chain: takes over at ``t_start_s`` [s] towards the absolute angle ``goal`` [rad] with
-    weights ``weights`` (N,) and parameters ``params``."""
+    """One piece of a DOF's chain, as the driver runs it.
+
+    Attributes
+    ----------
+    t_start_s : float
+        The instant it takes over [s].
+    goal : float
+        The absolute angle it runs towards [rad].
+    weights : ndarray, shape (N,)
+        w.
+    params : TFSParams
+        Its parameters.
+    """
 
     t_start_s: float
     goal: float
@@ -49,9 +60,15 @@ class ChainPiece:
 class ChainRun:
     """Samples of a chain on the grid t_k = t0 + k / rate_hz, k = 0..n_steps.
 
-    theta (n_steps + 1,) [rad], theta_dot [rad/s], theta_ddot [rad/s^2] (absolute angles); switch_times_s: the
-    instants at which a piece took over after the first [s]; piece_index (n_steps + 1,): the piece active over
-    the step that ended at each sample (row 0: the first)."""
+    Attributes
+    ----------
+    theta, theta_dot, theta_ddot : ndarray, shape (n_steps + 1,)
+        The plan (absolute angles) [rad], [rad/s], [rad/s^2].
+    switch_times_s : ndarray
+        The instants at which a piece took over after the first [s].
+    piece_index : ndarray of int, shape (n_steps + 1,)
+        The piece active over the step that ended at each sample (row 0: the first).
+    """
 
     theta: np.ndarray
     theta_dot: np.ndarray
@@ -84,12 +101,19 @@ def run_chain(pieces: Sequence[ChainPiece], *, theta0: float, v0: float, rate_hz
 
     Parameters
     ----------
-    pieces : sequence of ChainPiece — increasing ``t_start_s``; the first starts at t0 (default its own start).
-    theta0, v0 : float — the plan's angle [rad] and velocity [rad/s] at t0.
-    rate_hz : float — grid rate [Hz]; n_steps : int — grid periods to run.
-    theta_R : ndarray (n_steps,), optional — realised angles (absolute [rad]) held over each period; None:
+    pieces : sequence of ChainPiece
+        Increasing ``t_start_s``; the first starts at t0 (default its own start).
+    theta0, v0 : float
+        The plan's angle [rad] and velocity [rad/s] at t0.
+    rate_hz : float
+        Grid rate [Hz].
+    n_steps : int
+        Grid periods to run.
+    theta_R : ndarray (n_steps,), optional
+        Realised angles (absolute [rad]) held over each period; None:
         unperturbed (theta_R = theta).
-    max_step_s : float, optional — a shorter longest step than the stepper's default [s].
+    max_step_s : float, optional
+        A shorter longest step than the stepper's default [s].
     """
     if not pieces:
         raise ValueError("run_chain needs at least one piece")

@@ -89,15 +89,20 @@ def savgol_velocity(theta, rate_hz: float, *, window_s: float = 0.09, polyorder:
 
     Parameters
     ----------
-    theta : ndarray, shape (T,) or (T, D) — angles [rad] sampled at ``rate_hz``.
-    rate_hz : float — sampling rate [Hz].
-    window_s : float — length of the local polynomial fit [s] (default 0.09 s: 9 samples at 100 Hz, which keeps
+    theta : ndarray, shape (T,) or (T, D)
+        Angles [rad] sampled at ``rate_hz``.
+    rate_hz : float
+        Sampling rate [Hz].
+    window_s : float
+        Length of the local polynomial fit [s] (default 0.09 s: 9 samples at 100 Hz, which keeps
         a 10 Hz movement band and averages 12-bit quantisation noise).
-    polyorder : int — degree of the local polynomial.
+    polyorder : int
+        Degree of the local polynomial.
 
     Returns
     -------
-    ndarray, same shape as ``theta`` — velocity [rad/s].
+    ndarray, same shape as ``theta``
+        Velocity [rad/s].
     """
     rate = _check_rate(rate_hz)
     a = np.asarray(theta, dtype=float)
@@ -121,13 +126,17 @@ def primitive_regressors(params: TFSParams, G, *, n_samples: int, rate_hz: float
 
     Parameters
     ----------
-    G : ndarray, shape (D,) — goal displacements [rad].
-    n_samples : int — samples to produce, at ``rate_hz``; sample 0 is the initial state.
-    v0 : ndarray, shape (D,) or (D, N), optional — initial primitive velocities [rad/s] (default rest).
+    G : ndarray, shape (D,)
+        Goal displacements [rad].
+    n_samples : int
+        Samples to produce, at ``rate_hz``; sample 0 is the initial state.
+    v0 : ndarray, shape (D,) or (D, N), optional
+        Initial primitive velocities [rad/s] (default rest).
 
     Returns
     -------
-    x, v : ndarray, shape (n_samples, D, N) — primitive positions [rad] and velocities [rad/s].
+    x, v : ndarray, shape (n_samples, D, N)
+        Primitive positions [rad] and velocities [rad/s].
     """
     G = np.atleast_1d(_as_signal("G", np.atleast_1d(G)))
     rate = _check_rate(rate_hz)
@@ -202,9 +211,12 @@ class RecursiveLeastSquares:
 
     Parameters
     ----------
-    n_primitives : int — N.
-    forgetting : float — lambda in (0, 1]; 1.0 for stationary data.
-    delta : float — P_0 = I / delta (small delta: weak prior towards the uniform mixture).
+    n_primitives : int
+        N.
+    forgetting : float
+        Lambda in (0, 1]; 1.0 for stationary data.
+    delta : float
+        P_0 = I / delta (small delta: weak prior towards the uniform mixture).
 
     Use :meth:`update` per sample (online) or :meth:`update_many`. ``w`` holds the current weights.
     """

@@ -36,7 +36,15 @@ _DIFF3_GAIN = math.sqrt(20.0)  # std of x[k+3] - 3 x[k+2] + 3 x[k+1] - x[k] for 
 def noise_sigma_rad(Q) -> np.ndarray:
     """Robust estimate of each DOF's white-noise level [rad].
 
-    Q : ndarray, shape (T, D) — angles [rad] at a uniform rate (T >= 4). Returns shape (D,).
+    Parameters
+    ----------
+    Q : ndarray, shape (T, D)
+        Angles [rad] at a uniform rate (T >= 4).
+
+    Returns
+    -------
+    ndarray, shape (D,)
+        The noise level of each DOF [rad].
     """
     Q = np.asarray(Q, dtype=float)
     if Q.ndim != 2 or Q.shape[0] < 4:

@@ -31,8 +31,18 @@ class PlanState(NamedTuple):
 class Rollout:
     """A computed plan on a uniform time grid.
 
-    Attributes: ``time_s`` (T,) [s]; ``theta`` (T, D) [rad]; ``theta_dot`` (T, D) [rad/s];
-    ``theta_ddot`` (T, D) [rad/s^2]; ``x``, ``v`` (T, D, N) primitive states (displacement coordinates) or None.
+    Attributes
+    ----------
+    time_s : ndarray, shape (T,)
+        [s].
+    theta : ndarray, shape (T, D)
+        [rad].
+    theta_dot : ndarray, shape (T, D)
+        [rad/s].
+    theta_ddot : ndarray, shape (T, D)
+        [rad/s^2].
+    x, v : ndarray, shape (T, D, N), or None
+        Primitive states (displacement coordinates), when recorded.
     """
 
     time_s: np.ndarray
@@ -58,10 +68,14 @@ class MovementPrimitive:
 
     Attributes
     ----------
-    start : ndarray, shape (D,) — theta_start, the posture the segment starts from [rad].
-    goal : ndarray, shape (D,) — G, the goal displacement theta_goal - theta_start [rad].
-    weights : ndarray, shape (D, N) — w_i per DOF (sum 1 for the attractor to be exactly at G).
-    params : TFSParams — primitive constants.
+    start : ndarray, shape (D,)
+        Theta_start, the posture the segment starts from [rad].
+    goal : ndarray, shape (D,)
+        G, the goal displacement theta_goal - theta_start [rad].
+    weights : ndarray, shape (D, N)
+        W_i per DOF (sum 1 for the attractor to be exactly at G).
+    params : TFSParams
+        Primitive constants.
     """
 
     start: np.ndarray
@@ -113,12 +127,15 @@ class MovementPrimitive:
 
         Parameters
         ----------
-        x0, v0 : ndarray, shape (D, N), optional — initial primitive state (displacement coordinates; default rest
+        x0, v0 : ndarray, shape (D, N), optional
+            Initial primitive state (displacement coordinates; default rest
             at the start posture).
-        theta_R : optional — the realised joint angles fed back (absolute [rad]): a callable
+        theta_R : optional
+            The realised joint angles fed back (absolute [rad]): a callable
             ``theta_R(t_s, PlanState) -> (D,)`` evaluated at the start of each period, or an array (T - 1, D) of
             per-period values; None for an unperturbed plan (theta_R = theta).
-        substeps : int — ROS2 steps per period.
+        substeps : int
+            ROS2 steps per period.
         """
         if not np.isfinite(duration_s) or duration_s < 0:
             raise ValueError(f"duration_s must be a finite non-negative time, got {duration_s}")
@@ -173,13 +190,16 @@ class MovementPrimitive:
 
         Parameters
         ----------
-        theta : ndarray, shape (T, D) or (T,) — demonstrated angles [rad] at ``rate_hz``; the first sample is the
+        theta : ndarray, shape (T, D) or (T,)
+            Demonstrated angles [rad] at ``rate_hz``; the first sample is the
             start posture, the last the goal.
         method : "batch" (constrained least squares) or "rls" (recursive least squares, sample by sample).
-        ridge : float — Tikhonov weight relative to the mean squared regressor (see
+        ridge : float
+            Tikhonov weight relative to the mean squared regressor (see
             :data:`tfs.learning.DEFAULT_RELATIVE_RIDGE`); the RLS uses the same value as its prior (delta), so
             both methods solve the same problem.
-        velocity : ndarray, same shape as theta, optional — demonstrated velocity [rad/s]; default
+        velocity : ndarray, same shape as theta, optional
+            Demonstrated velocity [rad/s]; default
             :func:`tfs.learning.savgol_velocity`.
         """
         Q = np.asarray(theta, dtype=float)

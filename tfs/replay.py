@@ -60,9 +60,20 @@ class Plan:
 
     Attributes
     ----------
-    time_s : (T,) [s]; theta : (T, D) [rad]; theta_dot : (T, D) [rad/s]; theta_ddot : (T, D) [rad/s^2];
-    segment : (T,) int — the segment active at each sample; joint_names : tuple of str.
-    switch_times_s : tuple of D float arrays — the times at which each DOF switched piece [s].
+    time_s : ndarray, shape (T,)
+        [s].
+    theta : ndarray, shape (T, D)
+        [rad].
+    theta_dot : ndarray, shape (T, D)
+        [rad/s].
+    theta_ddot : ndarray, shape (T, D)
+        [rad/s^2].
+    segment : ndarray of int, shape (T,)
+        The segment active at each sample.
+    joint_names : tuple of str
+        The DOF names.
+    switch_times_s : tuple of D float arrays
+        The times at which each DOF switched piece [s].
     """
 
     time_s: np.ndarray
@@ -105,11 +116,14 @@ class Planner:
     Parameters
     ----------
     model : MovementModel
-    rate_hz : float — control rate (period h = 1 / rate_hz) [Hz]; default the model's rate.
+    rate_hz : float
+        Control rate (period h = 1 / rate_hz) [Hz]; default the model's rate.
     policy : "timed" or "triggered".
-    substeps : int, optional — at least this many ROS2 steps per period (the stepper's rule takes as many as
+    substeps : int, optional
+        At least this many ROS2 steps per period (the stepper's rule takes as many as
         the state needs in any case, :func:`tfs.stepper.next_step_s`).
-    tolerance_rad : float — the triggered policy's tolerance [rad].
+    tolerance_rad : float
+        The triggered policy's tolerance [rad].
 
     Use::
 
@@ -307,18 +321,22 @@ def replay(model: MovementModel, *, rate_hz: float | None = None, policy: str = 
     Parameters
     ----------
     model : MovementModel
-    rate_hz : float — output (and control) rate [Hz]; default the model's rate. Every rate gives the samples of
+    rate_hz : float
+        Output (and control) rate [Hz]; default the model's rate. Every rate gives the samples of
         the same converged solution (the stepper cuts each period as the state needs, and pieces take over at
         their instants, on the grid or not).
     policy : "timed" (switch at the recorded times) or "triggered" (a piece hands over after its recorded
         duration once the robot is within ``tolerance_rad`` of the plan; unperturbed, the same as "timed").
-    theta_R : optional — realised angles, absolute [rad]: a callable ``theta_R(t_s, PlanState) -> (D,)`` (or
+    theta_R : optional
+        Realised angles, absolute [rad]: a callable ``theta_R(t_s, PlanState) -> (D,)`` (or
         None for "unperturbed this period") evaluated at the start of each period, or an array (n_steps, D)
         held over each period; None: unperturbed.
-    duration_s : float, optional — how long to replay [s]; default the model's duration ("timed"), or until
+    duration_s : float, optional
+        How long to replay [s]; default the model's duration ("timed"), or until
         the final goal is reached within the tolerance ("triggered", at most ``max_duration_s``, default
         3 x the model's duration + 1 s).
-    substeps : int, optional — at least this many ROS2 steps per period (default: as the stepper's rule needs).
+    substeps : int, optional
+        At least this many ROS2 steps per period (default: as the stepper's rule needs).
 
     Returns
     -------
@@ -376,11 +394,13 @@ def relative_rmse(recorded, planned) -> np.ndarray:
 
     Parameters
     ----------
-    recorded, planned : ndarray, shape (T, D) — angles [rad] on the same grid.
+    recorded, planned : ndarray, shape (T, D)
+        Angles [rad] on the same grid.
 
     Returns
     -------
-    ndarray, shape (D,) — RMSE / (max - min of the recorded DOF) [-]; NaN for a DOF that does not move
+    ndarray, shape (D,)
+        RMSE / (max - min of the recorded DOF) [-]; NaN for a DOF that does not move
     (range 0), where the ratio is undefined.
     """
     a = np.asarray(recorded, dtype=float)

@@ -182,13 +182,16 @@ def joint_cuts(theta_dot, rate_hz: float, settings: SegmentationSettings = DEFAU
 
     Parameters
     ----------
-    theta_dot : ndarray, shape (T, D) — joint velocities [rad/s].
-    rate_hz : float — sampling rate [Hz].
+    theta_dot : ndarray, shape (T, D)
+        Joint velocities [rad/s].
+    rate_hz : float
+        Sampling rate [Hz].
     settings : SegmentationSettings
 
     Returns
     -------
-    ndarray of int, shape (K + 1,) — sample indices, first 0, last T - 1.
+    ndarray of int, shape (K + 1,)
+        Sample indices, first 0, last T - 1.
     """
     s = speed_norm(theta_dot)
     n = s.size
@@ -207,11 +210,19 @@ def dof_cuts(theta, theta_dot, rate_hz: float, settings: SegmentationSettings = 
 
     Parameters
     ----------
-    theta : ndarray, shape (T,) — angles [rad]; theta_dot : ndarray, shape (T,) — velocity [rad/s].
+    theta : ndarray, shape (T,)
+        Angles [rad].
+    theta_dot : ndarray, shape (T,)
+        Velocity [rad/s].
+    rate_hz : float
+        Sampling rate [Hz].
+    settings : SegmentationSettings
+        Thresholds of the cuts.
 
     Returns
     -------
-    ndarray of int — sample indices, first 0, last T - 1.
+    ndarray of int
+        Sample indices, first 0, last T - 1.
     """
     q = np.asarray(theta, dtype=float)
     qd = np.asarray(theta_dot, dtype=float)
@@ -235,10 +246,13 @@ def segment(theta, rate_hz: float, settings: SegmentationSettings = DEFAULT_SEGM
 
     Parameters
     ----------
-    theta : ndarray, shape (T, D) — joint angles [rad] at ``rate_hz`` (e.g. ``Recording.angles_rad``).
-    rate_hz : float — sampling rate [Hz].
+    theta : ndarray, shape (T, D)
+        Joint angles [rad] at ``rate_hz`` (e.g. ``Recording.angles_rad``).
+    rate_hz : float
+        Sampling rate [Hz].
     settings : SegmentationSettings
-    theta_dot : ndarray, shape (T, D), optional — velocities [rad/s]; default Savitzky-Golay of ``theta``.
+    theta_dot : ndarray, shape (T, D), optional
+        Velocities [rad/s]; default Savitzky-Golay of ``theta``.
 
     Returns
     -------

@@ -17,11 +17,25 @@ def reference_rollout(params: TFSParams, *, G, w, t_s, x0=None, v0=None, theta_R
 
     Parameters
     ----------
-    G : float — goal displacement [rad]; w : (N,) weights; t_s : (T,) increasing times [s], t_s[0] = start;
-    x0, v0 : (N,) initial state (default rest at 0); theta_R : float or None — a constant realised angle
-    (displacement coordinates), None for theta_R = theta.
+    params : TFSParams
+        The mixture's parameters.
+    G : float
+        Goal displacement [rad].
+    w : array_like, shape (N,)
+        Weights.
+    t_s : array_like, shape (T,)
+        Increasing times [s]; t_s[0] is the start.
+    x0, v0 : array_like, shape (N,), optional
+        Initial state (default rest at 0).
+    theta_R : float or None
+        A constant realised angle (displacement coordinates); None for theta_R = theta.
+    rtol, atol : float
+        cvodes' relative and absolute tolerances.
 
-    Returns a dict with ``x``, ``v`` of shape (T, N) and ``theta``, ``theta_dot`` of shape (T,).
+    Returns
+    -------
+    dict
+        ``x``, ``v`` of shape (T, N) and ``theta``, ``theta_dot`` of shape (T,).
     """
     n = params.n_primitives
     t_s = np.asarray(t_s, dtype=float)
