@@ -23,8 +23,6 @@ import json
 from fractions import Fraction
 from pathlib import Path
 
-from tfs.stability.exact import NotPositiveDefinite, ldl_pivots as _ldl_pivots
-
 __all__ = ["CertificateError", "Poly", "check_certificate", "load", "CERT_DIR", "poly_from_json", "poly_to_json"]
 
 CERT_DIR = Path(__file__).resolve().parent / "certificates"
@@ -105,12 +103,26 @@ def _gram_poly(basis: list[tuple], Q: list[list[Fraction]]) -> Poly:
 
 
 def ldl_pivots(Q: list[list[Fraction]]) -> list[Fraction]:
-    """Exact LDL^T pivots of a symmetric matrix (:func:`tfs.stability.exact.ldl_pivots`); raises
-    :class:`CertificateError` unless every pivot is > 0."""
-    try:
-        return _ldl_pivots(Q)
-    except NotPositiveDefinite as exc:
-        raise CertificateError(str(exc)) from None
+    """Exact LDL^T pivots of a symmetric matrix; raises CertificateError unless every pivot is > 0."""
+    n = len(Q)
+    A = [row[:] for row in Q]
+    for i in range(n):
+        for j in range(n):
+            if A[i][j] != A[j][i]:
+                raise CertificateError(f"Gram matrix not symmetric at ({i}, {j})")
+    pivots = []
+    for kk in range(n):
+        d = A[kk][kk]
+        if d <= 0:
+            raise CertificateError(f"Gram matrix not positive definite: pivot {kk} is {d}")
+        pivots.append(d)
+        for i in range(kk + 1, n):
+            if A[i][kk]:
+                f = A[i][kk] / d
+                for j in range(kk + 1, n):
+                    if A[kk][j]:
+                        A[i][j] -= f * A[kk][j]
+    return pivots
 
 
 def _check_gram(name: str, target: Poly, gram: dict, nvars: int) -> dict:

@@ -51,11 +51,16 @@ def verify_model_weights(weights, goals, params: TFSParams = PAPER, *, kp=KP_DEF
 
     Parameters
     ----------
-    weights : array_like, shape (n_segments, n_dofs, N) — mixture weights w [-]
-    goals : array_like, shape (n_segments, n_dofs) — goal displacements G [rad]
-    params : TFSParams — N must match ``weights.shape[2]``
-    kp, kd : float — PD servo gains [1/s^2], [1/s] of the joint q'' = kp (theta - q) - kd q'
-    tau : array_like, shape (N,), optional — time constants [1/s] (default ``params.tau``)
+    weights : array_like, shape (n_segments, n_dofs, N)
+        Mixture weights w [-]
+    goals : array_like, shape (n_segments, n_dofs)
+        Goal displacements G [rad]
+    params : TFSParams
+        N must match ``weights.shape[2]``
+    kp, kd : float
+        PD servo gains [1/s^2], [1/s] of the joint q'' = kp (theta - q) - kd q'
+    tau : array_like, shape (N,), optional
+        Time constants [1/s] (default ``params.tau``)
 
     Returns
     -------

@@ -59,6 +59,9 @@ class NotPositiveDefinite(ValueError):
 def ldl_pivots(Q: list[list[Fraction]]) -> list[Fraction]:
     """Exact LDL^T pivots of a symmetric matrix.
 
+    The SOS certificate checker of the proofs package keeps its own copy of this elimination on purpose: it
+    imports the standard library only, so that the trusted checker stays small and independent of the core.
+
     Parameters
     ----------
     Q : list of list of Fraction
