@@ -43,9 +43,7 @@ __all__ = [
 
 DEFAULT_RELATIVE_RIDGE = 1e-6
 """Default Tikhonov weight of a fit, relative to the mean squared regressor. The bell-shaped velocity regressors
-are nearly collinear: on real reaches (UE-ADL) the unregularised constrained fit of 0.8 s segments gives weights
-of +-1e4 for the same fit error; 1e-6 brings the median max|w| from 44 to 3 with no change in the median fit
-error (measured over 72 arm DOF-trials)."""
+are nearly collinear, and without it the weights grow large for the same fit error (docs/measurements/model.md)."""
 
 
 class LearningError(ValueError):

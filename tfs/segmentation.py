@@ -16,21 +16,7 @@ Two levels of cuts, both on the Savitzky-Golay velocity of the recording (:func:
 With ``per_dof=True`` there are no common cuts: one segment spans the recording and each DOF is cut only at its
 own points (per-DOF segmentation).
 
-Measured on the benchmark set (every 4th of the 719 arm recordings, 716 DOF-trials; relative RMSE of the fit
-/ ROM, constrained LS per piece, position+velocity target, see :mod:`tfs.model`):
-
-========================================================  ===========  ========  =========
-cuts per DOF                                               median       p95       worst
-========================================================  ===========  ========  =========
-none (the recording fitted whole, paper's bank)            32.8 %       69.5 %    88.6 %
-turning points only (prominence 2 % of ROM)                0.064 %      6.9 %     53.2 %
-+ near-rests (|theta'| minima < 10 % of peak)               0.040 %      0.85 %    10.0 %
-+ adaptive refinement (:mod:`tfs.model`, tolerance 0.3 %)   0.037 %      0.17 %    2.4 %
-========================================================  ===========  ========  =========
-
-The thresholds: 10 % of the peak speed is where the UE-ADL drinking trials split into their four documented
-phases (reach cup, to mouth, back to table, hand home); a 0.3 s minimum keeps the tremor-level minima inside
-one phase from cutting it.
+How the cuts and their thresholds were chosen (a table over the benchmark set): docs/measurements/model.md.
 """
 
 from __future__ import annotations
