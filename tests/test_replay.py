@@ -184,6 +184,14 @@ def test_bad_options_are_refused(drinking):
             Planner(m, rate_hz=rate)
 
 
+RATE_CONSISTENCY_RAD = np.deg2rad(0.01)
+"""Any rate's replay and the converged solution (cvodes per piece) agree to 0.01 deg."""
+
+ATOL_TWO_CUTS_RAD = 1e-5
+"""The planner cuts a period at every DOF's switch instants, the per-DOF replay only at the DOF's own: the same
+converged solution stepped in other steps (local tolerance 1e-7 rad, chain gain <= 100)."""
+
+
 def _converged(model, t_s):
     from tfs.driver import ChainPiece, reference_chain
 

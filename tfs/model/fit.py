@@ -162,7 +162,8 @@ def fit_model(recording, *, settings: FitSettings = DEFAULT_FIT, params: TFSPara
     jumps = find_jumps(Q, rate, settings.jump_speed_rad_s)
     if jumps.size:
         worst = np.abs(np.diff(Q, axis=0))[jumps]
-        names = sorted({recording.joint_names[d] for d in np.flatnonzero(np.any(worst * rate > settings.jump_speed_rad_s, axis=0))})
+        fast = np.any(worst * rate > settings.jump_speed_rad_s, axis=0)
+        names = sorted({recording.joint_names[d] for d in np.flatnonzero(fast)})
         warnings.warn(f"{where}: {', '.join(names)} jump(s) by up to {math.degrees(float(worst.max())):.1f} deg in one "
                       f"sample (faster than {settings.jump_speed_rad_s:g} rad/s) between rows "
                       f"{format_ranges(jumps.tolist())} and the next (a tracking artefact, most likely); each jump is "

@@ -118,8 +118,8 @@ class FitSettings:
                      "perturbation_gain_max", "max_weight_l1", "jump_speed_rad_s", "noise_floor_rad",
                      "max_error_rel", "range_margin_rel"):
             check_real(f"FitSettings.{name}", getattr(self, name), positive=True)
-        for name in ("velocity_weight_s", "ridge_rel", "end_weight", "sensitivity_weight", "end_velocity_weight_s", "refine_tolerance_rel", "refine_tolerance_abs_rad",
-                     "scale_floor_rom_rel"):
+        for name in ("velocity_weight_s", "ridge_rel", "end_weight", "sensitivity_weight", "end_velocity_weight_s",
+                     "refine_tolerance_rel", "refine_tolerance_abs_rad", "scale_floor_rom_rel"):
             check_real(f"FitSettings.{name}", getattr(self, name), nonneg=True)
         for name in ("stable_weights", "proved_pieces"):
             if not isinstance(getattr(self, name), bool):

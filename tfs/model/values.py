@@ -227,7 +227,8 @@ class MovementModel:
         object.__setattr__(self, "joint_names", names)
         object.__setattr__(self, "rate_hz", check_real("MovementModel.rate_hz", self.rate_hz, positive=True))
         object.__setattr__(self, "start", check_array("MovementModel.start", self.start, (D,)))
-        object.__setattr__(self, "start_velocity", check_array("MovementModel.start_velocity", self.start_velocity, (D,)))
+        object.__setattr__(self, "start_velocity",
+                           check_array("MovementModel.start_velocity", self.start_velocity, (D,)))
         for d, name in enumerate(names):  # the recordings' rule: a plausible start and range of motion
             problem = implausible_angle(self.start[d])
             if problem:
@@ -244,7 +245,8 @@ class MovementModel:
             if abs(s.t_start_s - t) > TIME_TOL_S:
                 raise ModelError(f"segment {k} starts at {s.t_start_s:.9g} s but the previous one ends at {t:.9g} s")
             for d, (name, dof) in enumerate(zip(names, s.pieces)):
-                for what, goal in [("the goal", s.goal[d])] + [(f"piece {j}'s goal", p.goal) for j, p in enumerate(dof)]:
+                goals = [("the goal", s.goal[d])] + [(f"piece {j}'s goal", p.goal) for j, p in enumerate(dof)]
+                for what, goal in goals:
                     problem = implausible_angle(goal - self.start[d], span=True)
                     if problem:
                         raise ModelError(f"segment {k}, DOF {name}: {what} {problem} from the start")
