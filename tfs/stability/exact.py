@@ -25,7 +25,7 @@ The hold-free certificate. For a symmetric Q > 0 with Q T K symmetric, Q T K > 0
 V' = 0 forces v = 0 and then x = 0 (K is invertible): A(alpha) is Hurwitz for every alpha > 0, i.e. for every hold
 angle. Q T K symmetric fixes Q's off-diagonal from u = Q T 1: ``Q_ij = mu (w_i u_j - u_i w_j) / (beta (tau_j -
 tau_i))``, ``Q_ii = (u_i - sum_{j != i} Q_ij tau_j) / tau_i``; u = w gives Q = diag(w / tau), the certificate of
-positive weights. u is searched in floats (:func:`search_hold_free_u`); the check is exact.
+positive weights. u is searched in floats (:func:`tfs.stability.search.search_hold_free_u`); the check is exact.
 """
 
 from __future__ import annotations
@@ -35,6 +35,8 @@ from fractions import Fraction
 from typing import Sequence
 
 import numpy as np
+
+from .search import search_hold_free_u
 
 
 try:  # exact rationals and integers in C; the same values as Fraction and int
@@ -309,112 +311,6 @@ def check_hold_free(Q: list, w, tau, beta, mu) -> tuple[bool, dict]:
         if not ok:
             return False, {"failed": f"{name} is not positive definite ({why})"}
     return True, {"conditions": "Q T + T Q, Q T K positive definite (exact LDL^T), so Q too; Q T K symmetric"}
-
-
-def _float_basis(w, tau, beta, mu):
-    n = len(w)
-    T = np.diag(tau)
-    K = beta * np.eye(n) + mu * np.outer(np.ones(n), w)
-    dt = tau[None, :] - tau[:, None]
-    np.fill_diagonal(dt, 1.0)
-    fams = [[], [], []]
-    for k in range(n):
-        u = np.zeros(n)
-        u[k] = 1.0
-        Q = mu * (np.outer(w, u) - np.outer(u, w)) / (beta * dt)
-        np.fill_diagonal(Q, 0.0)
-        np.fill_diagonal(Q, (u - Q @ tau) / tau)
-        M3 = Q @ T @ K
-        for f, M in zip(fams, (Q, Q @ T + T @ Q, 0.5 * (M3 + M3.T))):
-            f.append(M)
-    return [np.array(f) for f in fams]
-
-
-def _float_margin_ok(u, fams) -> bool:
-    for fam in fams[1:]:  # Q T + T Q and Q T K (Q > 0 follows)
-        M = np.tensordot(u, fam, axes=1)
-        lam = np.linalg.eigvalsh(0.5 * (M + M.T))
-        if not lam[0] > 1e-12 * max(1.0, abs(lam[-1])):
-            return False
-    return True
-
-
-LYAPUNOV_GUESS_ALPHAS = (1.0, 0.1, 10.0)
-"""alpha values whose Lyapunov matrix of A(alpha) proposes u (its v-block times alpha is Q's candidate)."""
-
-
-def _lyapunov_guess(w, tau, beta, mu, fams):
-    from scipy.linalg import solve_continuous_lyapunov
-
-    n = w.size
-    T = np.diag(tau)
-    K = beta * np.eye(n) + mu * np.outer(np.ones(n), w)
-    for a in LYAPUNOV_GUESS_ALPHAS:
-        A = np.block([[np.zeros((n, n)), np.eye(n)], [-a * T @ K, -a * T]])
-        if np.linalg.eigvals(A).real.max() >= 0:
-            continue
-        try:
-            P = solve_continuous_lyapunov(A.T, -np.eye(2 * n))
-        except (ValueError, np.linalg.LinAlgError):
-            continue
-        u = a * P[n:, n:] @ tau
-        if np.all(np.isfinite(u)) and _float_margin_ok(u, fams):
-            return u
-    return None
-
-
-def search_hold_free_u(w, tau, beta, mu, *, max_iter: int = 10) -> np.ndarray | None:
-    """A float u for which the hold-free certificate's matrices are positive definite in floats, or None.
-
-    u = w first (positive weights); then u = Q0 T 1 with Q0 = alpha x the velocity block of the Lyapunov matrix of
-    A(alpha) at a few alpha; then Kelley's cutting planes on max_u min_m lambda_min(M_m(u)) / scale_m with
-    trace Q(u) = 1 (an LP per iteration, scipy's HiGHS). The exact check decides; this only proposes.
-    """
-    from scipy.optimize import linprog
-
-    w = np.asarray(w, dtype=float)
-    tau = np.asarray(tau, dtype=float)
-    n = w.size
-    if np.all(w > 0):
-        return w.copy()
-    if n < 2 or np.unique(tau).size < n:
-        return None
-    fams = _float_basis(w, tau, beta, mu)
-    guess = _lyapunov_guess(w, tau, beta, mu, fams)
-    if guess is not None:
-        return guess
-    scales = [1.0, 2.0 * float(tau.max()), float(tau.max()) * (beta + mu * abs(float(w.sum())))]
-    trace = np.array([np.trace(M) for M in fams[0]])
-    cuts_A, cuts_b = [], []
-    for m, fam in enumerate(fams):  # start: every diagonal entry >= t
-        for i in range(n):
-            cuts_A.append(np.concatenate([-fam[:, i, i] / scales[m], [1.0]]))
-            cuts_b.append(0.0)
-    bound = 1e3 * max(1.0, float(np.abs(w).max()))
-    for _ in range(max_iter):
-        res = linprog(c=np.concatenate([np.zeros(n), [-1.0]]), A_ub=np.array(cuts_A), b_ub=np.array(cuts_b),
-                      A_eq=np.concatenate([trace, [0.0]])[None, :], b_eq=[1.0],
-                      bounds=[(-bound, bound)] * n + [(None, 1.0)], method="highs")
-        if not res.success:
-            return None
-        u = res.x[:n]
-        if res.x[n] <= 0:
-            return None  # the LP relaxation already has no positive margin: infeasible
-        worst = True
-        for m, fam in enumerate(fams):
-            M = np.tensordot(u, fam, axes=1)
-            lam, vec = np.linalg.eigh(0.5 * (M + M.T))
-            if lam[0] <= 1e-12 * max(1.0, abs(lam[-1])):
-                worst = False
-                for k in range(min(3, n)):
-                    if lam[k] > 0:
-                        break
-                    v = vec[:, k]
-                    cuts_A.append(np.concatenate([-np.einsum("i,kij,j->k", v, fam, v) / scales[m], [1.0]]))
-                    cuts_b.append(0.0)
-        if worst:
-            return u
-    return None
 
 
 def servo_matrix_float(alpha: float, w, tau, beta, mu, kp, kd) -> np.ndarray:

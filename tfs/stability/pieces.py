@@ -26,6 +26,7 @@ import numpy as np
 
 from ..params import SERVO_GAINS, ServoGains
 from . import exact as X
+from .search import search_hold_free_u
 
 __all__ = ["PieceSystem", "HoldFreeCheck", "ServoDecision", "alpha_at_goal", "blocked_matrix", "servo_matrix",
            "hold_free_certificate", "servo_decision", "computed_torque_rhp_counts", "fit_piece_candidate",
@@ -151,7 +152,7 @@ def servo_matrix(sys: PieceSystem, gains: ServoGains) -> np.ndarray:
 
 def hold_free_certificate(sys: PieceSystem) -> HoldFreeCheck | None:
     """The hold-free Lyapunov certificate of the blocked loop, checked exactly; None when none is found in floats."""
-    u = X.search_hold_free_u(sys.weights, sys.tau, sys.beta, sys.mu)
+    u = search_hold_free_u(sys.weights, sys.tau, sys.beta, sys.mu)
     if u is None:
         return None
     Q = X.hold_free_Q(u, sys.weights, sys.tau, sys.beta, sys.mu)
@@ -218,7 +219,7 @@ def fit_piece_candidate(w, G: float, params, *, gains: ServoGains = SERVO_GAINS)
     for J in [blocked_matrix(sys.gamma * a, sys) for a in PREFILTER_ALPHAS] + [servo_matrix(sys, gains)]:
         if np.linalg.eigvals(J).real.max() >= 0:
             return False
-    return X.search_hold_free_u(sys.weights, sys.tau, sys.beta, sys.mu) is not None
+    return search_hold_free_u(sys.weights, sys.tau, sys.beta, sys.mu) is not None
 
 
 def fit_piece_proved(w, G: float, params, *, gains: ServoGains = SERVO_GAINS) -> bool:
