@@ -25,7 +25,19 @@ MODEL_VERSION = 2
 
 
 def model_to_dict(model: MovementModel) -> dict:
-    """The JSON object of a model (format, version, parameters, fit settings, provenance, segments)."""
+    """The JSON object of a model.
+
+    Parameters
+    ----------
+    model : MovementModel
+        The model.
+
+    Returns
+    -------
+    dict
+        Format, version, joint names, rate, start state, parameters, fit settings, provenance and segments, in
+        JSON types (:func:`model_from_dict` reads it back).
+    """
 
     def piece(p: Piece) -> dict:
         return {"t_start_s": p.t_start_s, "duration_s": p.duration_s, "goal": p.goal,
@@ -67,7 +79,24 @@ def _known(obj: dict, keys: set, where: str) -> None:
 
 
 def model_from_dict(data: dict, *, where: str = "model") -> MovementModel:
-    """Validate and build a model from its JSON object; raises :class:`ModelError` naming the bad field."""
+    """Validate and build a model from its JSON object.
+
+    Parameters
+    ----------
+    data : dict
+        The object :func:`model_to_dict` writes.
+    where : str
+        What it is (a file name), for the messages.
+
+    Returns
+    -------
+    MovementModel
+
+    Raises
+    ------
+    ModelError
+        Naming ``where`` and the bad field.
+    """
     fmt = _get(data, "format", where)
     if fmt != MODEL_FORMAT:
         raise ModelError(f"{where}: format is {fmt!r}, expected {MODEL_FORMAT!r} (not a TFS movement model)")
@@ -114,14 +143,42 @@ def model_from_dict(data: dict, *, where: str = "model") -> MovementModel:
 
 
 def save_model(model: MovementModel, path: str | os.PathLike) -> Path:
-    """Write ``model`` as JSON (floats as shortest round-trip repr: load gives identical numbers)."""
+    """Write ``model`` as JSON, atomically (floats as shortest round-trip repr: load gives identical numbers).
+
+    Parameters
+    ----------
+    model : MovementModel
+        The model.
+    path : str or os.PathLike
+        The file to write.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     if not isinstance(model, MovementModel):
         raise ModelError(f"save_model needs a MovementModel, got {type(model).__name__}")
     return atomic_write(path, json.dumps(model_to_dict(model), indent=1, allow_nan=False) + "\n")
 
 
 def load_model(path: str | os.PathLike) -> MovementModel:
-    """Read and validate a model file written by :func:`save_model`; raises :class:`ModelError` with the reason."""
+    """Read and validate a model file written by :func:`save_model`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The model file.
+
+    Returns
+    -------
+    MovementModel
+
+    Raises
+    ------
+    ModelError
+        With the file and the reason (missing, not JSON, not a model, an invalid field).
+    """
     p = str(path)
     try:
         data = load_json(p, what="model file")

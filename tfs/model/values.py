@@ -288,7 +288,7 @@ class MovementModel:
         return np.array([0.0] + [s.t_end_s for s in self.segments])
 
     def dof_index(self, name_or_index) -> int:
-        """Index of a DOF given by name or index."""
+        """Index of a DOF given by name or index; :class:`ModelError` when there is no such DOF."""
         if isinstance(name_or_index, (int, np.integer)) and not isinstance(name_or_index, bool):
             i = int(name_or_index)
             if not 0 <= i < self.n_dofs:
@@ -341,9 +341,18 @@ class MovementModel:
         return replace(self, segments=tuple(segs))
 
     def with_start(self, start) -> "MovementModel":
-        """A model that starts from another posture ``start`` (D,) [rad], converging to the same subgoals.
+        """A model that starts from another posture, converging to the same subgoals.
 
         The first segment's sub-goals are remapped affinely (its goal fixed), so its pieces keep their shape.
+
+        Parameters
+        ----------
+        start : array_like, shape (D,)
+            The new start posture [rad].
+
+        Returns
+        -------
+        MovementModel
         """
         new = np.asarray(start, dtype=float).reshape(-1)
         if new.shape != (self.n_dofs,) or not np.all(np.isfinite(new)):
@@ -360,6 +369,15 @@ class MovementModel:
 
         Every duration is multiplied by ``factor`` and every piece's parameters are
         ``time_scaled(1 / factor)`` (tau, beta, mu together): the plan is the original one at t / factor.
+
+        Parameters
+        ----------
+        factor : float
+            > 0.
+
+        Returns
+        -------
+        MovementModel
         """
         f = check_real("time scale factor", factor, positive=True)
 
@@ -378,9 +396,20 @@ PARAMETERS_PER_PIECE_EXTRA = 4
 
 
 def parameter_count(model: MovementModel) -> np.ndarray:
-    """The numbers each DOF of ``model`` is made of, shape (D,): per piece its N weights and
-    :data:`PARAMETERS_PER_PIECE_EXTRA` more, plus the DOF's start angle and start velocity. The base bank
-    (N, gamma, eps_rel, beta, mu, tau range) is shared by every model and not counted."""
+    """The numbers each DOF of ``model`` is made of.
+
+    Per piece its N weights and :data:`PARAMETERS_PER_PIECE_EXTRA` more, plus the DOF's start angle and start
+    velocity. The base bank (N, gamma, eps_rel, beta, mu, tau range) is shared by every model and not counted.
+
+    Parameters
+    ----------
+    model : MovementModel
+        The model.
+
+    Returns
+    -------
+    ndarray of int, shape (D,)
+    """
     N = model.params.n_primitives
     return np.array([2 + sum(len(s.pieces[d]) for s in model.segments) * (N + PARAMETERS_PER_PIECE_EXTRA)
                      for d in range(model.n_dofs)])
