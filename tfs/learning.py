@@ -43,9 +43,7 @@ __all__ = [
 
 DEFAULT_RELATIVE_RIDGE = 1e-6
 """Default Tikhonov weight of a fit, relative to the mean squared regressor. The bell-shaped velocity regressors
-are nearly collinear: on real reaches (UE-ADL) the unregularised constrained fit of 0.8 s segments gives weights
-of +-1e4 for the same fit error; 1e-6 brings the median max|w| from 44 to 3 with no change in the median fit
-error (measured over 72 arm DOF-trials)."""
+are nearly collinear, and without it the weights grow large for the same fit error (docs/measurements/model.md)."""
 
 
 class LearningError(ValueError):
@@ -89,15 +87,20 @@ def savgol_velocity(theta, rate_hz: float, *, window_s: float = 0.09, polyorder:
 
     Parameters
     ----------
-    theta : ndarray, shape (T,) or (T, D) — angles [rad] sampled at ``rate_hz``.
-    rate_hz : float — sampling rate [Hz].
-    window_s : float — length of the local polynomial fit [s] (default 0.09 s: 9 samples at 100 Hz, which keeps
+    theta : ndarray, shape (T,) or (T, D)
+        Angles [rad] sampled at ``rate_hz``.
+    rate_hz : float
+        Sampling rate [Hz].
+    window_s : float
+        Length of the local polynomial fit [s] (default 0.09 s: 9 samples at 100 Hz, which keeps
         a 10 Hz movement band and averages 12-bit quantisation noise).
-    polyorder : int — degree of the local polynomial.
+    polyorder : int
+        Degree of the local polynomial.
 
     Returns
     -------
-    ndarray, same shape as ``theta`` — velocity [rad/s].
+    ndarray, same shape as ``theta``
+        Velocity [rad/s].
     """
     rate = _check_rate(rate_hz)
     a = np.asarray(theta, dtype=float)
@@ -121,13 +124,17 @@ def primitive_regressors(params: TFSParams, G, *, n_samples: int, rate_hz: float
 
     Parameters
     ----------
-    G : ndarray, shape (D,) — goal displacements [rad].
-    n_samples : int — samples to produce, at ``rate_hz``; sample 0 is the initial state.
-    v0 : ndarray, shape (D,) or (D, N), optional — initial primitive velocities [rad/s] (default rest).
+    G : ndarray, shape (D,)
+        Goal displacements [rad].
+    n_samples : int
+        Samples to produce, at ``rate_hz``; sample 0 is the initial state.
+    v0 : ndarray, shape (D,) or (D, N), optional
+        Initial primitive velocities [rad/s] (default rest).
 
     Returns
     -------
-    x, v : ndarray, shape (n_samples, D, N) — primitive positions [rad] and velocities [rad/s].
+    x, v : ndarray, shape (n_samples, D, N)
+        Primitive positions [rad] and velocities [rad/s].
     """
     G = np.atleast_1d(_as_signal("G", np.atleast_1d(G)))
     rate = _check_rate(rate_hz)
@@ -153,25 +160,28 @@ def null_space_basis(n: int) -> np.ndarray:
     return Z
 
 
-def fit_constrained(Phi, y, *, ridge: float = 0.0, nonnegative: bool = False) -> np.ndarray:
-    """Least squares ``min ||Phi w - y||^2 + ridge ||w - 1/N||^2`` subject to ``sum(w) = 1`` exactly.
+def fit_constrained(Phi, y, *, ridge: float = 0.0) -> np.ndarray:
+    """Least squares with the weights summing to 1 exactly.
 
-    With ``nonnegative=True`` also ``w >= 0``: the mixture is a convex combination of its primitives. Then the
-    mu-coupled mixture with the robot blocked is stable (a quadratic Lyapunov certificate needs w_i > 0,
-    VERIFICATION.md), and a perturbation moves theta the same way as every primitive, instead of being
-    amplified by the differences of large signed weights. Solved by NNLS with the equality as a heavily weighted
-    row, then rescaled so that sum(w) = 1 exactly (rescaling keeps w >= 0).
+    .. math:: \\min_w \\|\\Phi w - y\\|^2 + \\rho \\|w - \\mathbf{1}/N\\|^2
+              \\quad \\text{s.t.} \\ \\textstyle\\sum_i w_i = 1
+
+    Solved in the constraint's null space (module docstring).
 
     Parameters
     ----------
-    Phi : ndarray, shape (T, N) — regressors (primitive velocities [rad/s]).
-    y : ndarray, shape (T,) — target (demonstrated velocity [rad/s]).
-    ridge : float — optional Tikhonov weight towards the uniform mixture (0: plain constrained LS).
+    Phi : ndarray, shape (T, N)
+        Regressors (primitive velocities [rad/s]).
+    y : ndarray, shape (T,)
+        Target (demonstrated velocity [rad/s]).
+    ridge : float
+        rho, an optional Tikhonov weight towards the uniform mixture (0: plain constrained least squares).
 
     Returns
     -------
-    w : ndarray, shape (N,), with ``sum(w) == 1`` to round-off. When the data do not determine w (e.g. all
-    regressors zero), the minimum-norm correction to the uniform mixture is returned.
+    w : ndarray, shape (N,)
+        ``sum(w) == 1`` to round-off. When the data do not determine w (e.g. all regressors zero), the
+        minimum-norm correction to the uniform mixture.
     """
     Phi = _as_signal("Phi", Phi, ndim=2)
     y = _as_signal("y", y)
@@ -183,8 +193,6 @@ def fit_constrained(Phi, y, *, ridge: float = 0.0, nonnegative: bool = False) ->
     w0 = np.full(N, 1.0 / N)
     if N == 1:
         return w0
-    if nonnegative:
-        return _fit_convex(Phi, y, ridge, w0)
     Z = null_space_basis(N)
     A = Phi @ Z
     b = y - Phi @ w0
@@ -195,33 +203,18 @@ def fit_constrained(Phi, y, *, ridge: float = 0.0, nonnegative: bool = False) ->
     return w0 + Z @ z
 
 
-def _fit_convex(Phi: np.ndarray, y: np.ndarray, ridge: float, w0: np.ndarray) -> np.ndarray:
-    from scipy.optimize import nnls
-
-    N = w0.size
-    scale = float(np.sqrt(np.mean(np.sum(Phi**2, axis=0)))) or 1.0
-    big = 1e4 * scale  # weight of the sum(w) = 1 row: its residual is then ~1e-8 of the data's
-    rows = [Phi, big * np.ones((1, N))]
-    rhs = [y, [big]]
-    if ridge > 0:
-        rows.append(np.sqrt(ridge) * np.eye(N))
-        rhs.append(np.sqrt(ridge) * w0)
-    w, _ = nnls(np.vstack(rows), np.concatenate(rhs), maxiter=50 * N)
-    total = w.sum()
-    if not total > 0:
-        return w0
-    return w / total
-
-
 @dataclass
 class RecursiveLeastSquares:
     """Online least squares for the weights of one DOF, keeping ``sum(w) == 1`` at every sample.
 
     Parameters
     ----------
-    n_primitives : int — N.
-    forgetting : float — lambda in (0, 1]; 1.0 for stationary data.
-    delta : float — P_0 = I / delta (small delta: weak prior towards the uniform mixture).
+    n_primitives : int
+        N.
+    forgetting : float
+        Lambda in (0, 1]; 1.0 for stationary data.
+    delta : float
+        P_0 = I / delta (small delta: weak prior towards the uniform mixture).
 
     Use :meth:`update` per sample (online) or :meth:`update_many`. ``w`` holds the current weights.
     """

@@ -8,12 +8,13 @@ import pytest
 
 from tfs import __version__
 from tfs.datasets import bundled, iter_arm_recordings, load_recording
-from tfs.model import (DEFAULT_FIT, MODEL_FORMAT, MODEL_VERSION, FitError, FitWarning, ModelError, Piece, _fit_dof_once,
+from tfs.model import (DEFAULT_FIT, MODEL_FORMAT, MODEL_VERSION, FitError, FitWarning, ModelError, Piece,
                        find_jumps, parameter_count,
                        fit_model, load_model, model_to_dict, piece_params, save_model, stretch_velocity)
+from tfs.model.fit_dof import fit_dof_once
 from tfs.params import PAPER
 from tfs.recording import Recording, RecordingWarning
-from tfs.replay import relative_rmse, replay, shape_correlation
+from tfs.replay import relative_rmse, replay
 
 # The fit of a bundled recording replayed at its own rate: the acceptance numbers of the issue are median
 # 0.2 %, p95 1 %, worst 3 % over the benchmark set; a single bundled trial must stay well inside the worst.
@@ -102,7 +103,7 @@ def test_new_final_goal_keeps_the_shape_and_reaches_the_goal(drinking, name, del
     last_pieces = len(m.segments[-1].pieces[d])
     for c1, c2 in list(zip(_piece_curves(m, p1, d), _piece_curves(m2, p2, d)))[-last_pieces:]:
         if np.ptp(c1) > 1e-3:
-            assert shape_correlation(c1, c2) > min_corr
+            assert np.corrcoef(c1, c2)[0, 1] > min_corr  # the same shape up to offset and scale
 
 
 def test_subgoal_change_moves_the_switch_posture(drinking):
@@ -307,11 +308,11 @@ def test_refinement_never_fits_a_range_worse_than_one_piece(drinking):
 
     qd = savgol_velocity(q, rec.rate_hz)
     cuts = np.array([0, q.size - 1])
-    one, plan1 = _fit_dof_once(q, qd, cuts, rec.rate_hz, PAPER, replace(DEFAULT_FIT, refine_tolerance_rel=1e9,
-                                                                        refine_tolerance_abs_rad=1e9), qd[0], 0.03)
-    many, plan = _fit_dof_once(q, qd, cuts, rec.rate_hz, PAPER, DEFAULT_FIT, qd[0], 0.03)
-    assert len(one) == 1 and len(many) > 1
-    assert np.sum((plan - q) ** 2) <= np.sum((plan1 - q) ** 2)
+    one = fit_dof_once(q, qd, cuts, rec.rate_hz, PAPER, replace(DEFAULT_FIT, refine_tolerance_rel=1e9,
+                                                                refine_tolerance_abs_rad=1e9), qd[0], 0.03)
+    many = fit_dof_once(q, qd, cuts, rec.rate_hz, PAPER, DEFAULT_FIT, qd[0], 0.03)
+    assert len(one.pieces) == 1 and len(many.pieces) > 1
+    assert np.sum((many.plan - q) ** 2) <= np.sum((one.plan - q) ** 2)
 
 
 @pytest.mark.parametrize("rel, dof", [

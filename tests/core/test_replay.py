@@ -11,7 +11,7 @@ from tests.support import ATOL_SAME_MATH, ATOL_SWITCH_THETA, ATOL_SWITCH_THETA_D
 from tfs.datasets import bundled, load_recording
 from tfs.model import MovementModel, Piece, Segment, fit_model
 from tfs.params import PAPER
-from tfs.replay import DEFAULT_TOLERANCE_RAD, Planner, ReplayError, relative_rmse, replay, shape_correlation
+from tfs.replay import DEFAULT_TOLERANCE_RAD, Planner, ReplayError, relative_rmse, replay
 
 
 @pytest.fixture(scope="module")
@@ -180,13 +180,6 @@ def test_bad_options_are_refused(drinking):
             replay(m, rate_hz=rate)
         with pytest.raises(ReplayError, match="cannot be served"):
             Planner(m, rate_hz=rate)
-
-
-def test_shape_correlation():
-    x = np.linspace(0, 1, 50) ** 2
-    assert shape_correlation(x, 3 * x + 1) == pytest.approx(1.0)
-    assert shape_correlation(x, -x) == pytest.approx(-1.0)
-    assert shape_correlation(np.zeros(5), np.zeros(5)) == 1.0
 
 
 RATE_CONSISTENCY_RAD = np.deg2rad(0.01)

@@ -10,7 +10,7 @@ from tests.support import scaled_examples
 
 from tfs import PAPER
 from tfs.stepper import Stepper, StepperError, reference_rollout
-from proofs.tier2 import weights_locally_stable
+from tfs.stability import weights_locally_stable
 from tests.strategies import finite, fitted_pieces
 
 ROBOT_RATE_HZ = 420.0
