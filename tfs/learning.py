@@ -216,6 +216,8 @@ class RecursiveLeastSquares:
     delta : float
         P_0 = I / delta (small delta: weak prior towards the uniform mixture).
 
+    Notes
+    -----
     Use :meth:`update` per sample (online) or :meth:`update_many`. ``w`` holds the current weights.
     """
 

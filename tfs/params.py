@@ -102,10 +102,12 @@ class TFSParams:
         )
 
     def to_dict(self) -> dict:
+        """The parameters as a JSON-ready dict (``n_primitives`` an int, the rest floats)."""
         return {k: (int(v) if k == "n_primitives" else float(v)) for k, v in asdict(self).items()}
 
     @classmethod
     def from_dict(cls, data: dict) -> "TFSParams":
+        """Parameters from :meth:`to_dict`'s form; an unknown or missing key raises :class:`ParameterError`."""
         return cls(**settings_kwargs(cls, data, what="TFS parameter", error=ParameterError))
 
 

@@ -107,6 +107,7 @@ class MovementPrimitive:
 
     @property
     def n_dofs(self) -> int:
+        """Number of degrees of freedom (the length of ``start``)."""
         return self.start.size
 
     @property

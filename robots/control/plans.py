@@ -25,9 +25,11 @@ class PlanSource(Protocol):
     control rate.
     """
 
-    def reset(self, theta_R0: np.ndarray) -> None: ...
+    def reset(self, theta_R0: np.ndarray) -> None:
+        """Start over from the realised angles ``theta_R0`` [rad], shape (n,)."""
 
-    def step(self, theta_R: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+    def step(self, theta_R: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The reference ``(theta, theta_d, theta_dd)`` held over the period that starts now (class docstring)."""
 
 
 class TimeIndexedPlanner:

@@ -30,6 +30,13 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``tfs`` parser with every sub-command of :data:`COMMAND_MODULES` registered.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        A parser whose usage errors print one line and exit with status 2.
+    """
     parser = _Parser(
         prog="tfs",
         description="Trajectory Formation System (Ijspeert, Nakanishi & Schaal 2001): learn, replay, simulate, verify.",
@@ -68,6 +75,18 @@ def _failure(exc: BaseException) -> tuple[int, str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the ``tfs`` command line.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after the program name (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status: 0 success, 1 failure, 2 usage error, 130 interrupted.
+    """
     try:
         return _main(argv)
     except KeyboardInterrupt:  # before the command started (while importing)

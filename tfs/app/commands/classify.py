@@ -7,6 +7,13 @@ from pathlib import Path
 
 
 def register(subparsers) -> None:
+    """Add the ``classify`` sub-command to ``subparsers``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``tfs`` parser's sub-command set.
+    """
     p = subparsers.add_parser("classify", help="recognise the exercise of a recording (nearest reference)",
                               description=__doc__.splitlines()[0])
     p.add_argument("recording", type=Path)
@@ -17,6 +24,18 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    """Run ``tfs classify`` with parsed ``args``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options of :func:`register`, already checked by their types.
+
+    Returns
+    -------
+    int
+        The exit status (0: success; failures raise and are reported by :func:`tfs.app.main.main`).
+    """
     from tfs import trainer as T
     from tfs.datasets import load_recording_for
 

@@ -22,6 +22,13 @@ def check_report_outputs(folder: Path, inputs) -> None:
 
 
 def register(subparsers) -> None:
+    """Add the ``demo`` sub-command to ``subparsers``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``tfs`` parser's sub-command set.
+    """
     p = subparsers.add_parser("demo", help="fit, verify, simulate and report on the bundled recording",
                               description=__doc__)
     p.add_argument("-o", "--output", type=Path, default=None,
@@ -33,6 +40,18 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    """Run ``tfs demo`` with parsed ``args``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options of :func:`register`, already checked by their types.
+
+    Returns
+    -------
+    int
+        The exit status (0: success; failures raise and are reported by :func:`tfs.app.main.main`).
+    """
     from ..report import DemoSettings, run_demo
 
     if args.output is None:  # the default folder, with its parent, below the working folder

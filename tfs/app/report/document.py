@@ -30,19 +30,34 @@ class StageFailure:
 
 @dataclass
 class Section:
+    """One section of a report: a title, its items in order, and the failure of the stage that made it.
+
+    Attributes
+    ----------
+    title : str
+        The heading.
+    items : list
+        ``("p", text)``, ``("table", headers, rows)`` or ``("img", path, caption)``, in the order written.
+    failure : StageFailure or None
+        Set when the stage that fills the section failed.
+    """
+
     title: str
     items: list = field(default_factory=list)  # ("p", text) | ("table", headers, rows) | ("img", path, caption)
     failure: StageFailure | None = None
 
     def text(self, paragraph: str) -> "Section":
+        """Append a paragraph (Markdown inline syntax) and return the section."""
         self.items.append(("p", paragraph))
         return self
 
     def table(self, headers, rows) -> "Section":
+        """Append a table of ``rows`` (sequences of cells) under ``headers`` and return the section."""
         self.items.append(("table", list(headers), [list(r) for r in rows]))
         return self
 
     def image(self, path, caption: str) -> "Section":
+        """Append a figure file with its caption and return the section."""
         self.items.append(("img", Path(path), caption))
         return self
 
@@ -64,16 +79,28 @@ def run_stage(name: str, fn: Callable, *, log: Callable[[str], None] = print):
 
 @dataclass
 class Report:
+    """A report document: sections written as self-contained HTML and as a Markdown twin (:meth:`write`).
+
+    Attributes
+    ----------
+    title : str
+        The document title.
+    sections : list of Section
+        In reading order.
+    """
+
     title: str
     sections: list[Section] = field(default_factory=list)
 
     def section(self, title: str) -> Section:
+        """Append a new, empty section titled ``title`` and return it."""
         s = Section(title)
         self.sections.append(s)
         return s
 
     @property
     def failures(self) -> list[StageFailure]:
+        """The failures of the stages, in section order (empty when every stage succeeded)."""
         return [s.failure for s in self.sections if s.failure is not None]
 
     # -- writers ------------------------------------------------------------------------------------------------

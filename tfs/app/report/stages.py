@@ -21,6 +21,17 @@ if TYPE_CHECKING:
 __all__ = ["stage_figure2", "stage_model", "stage_paper_figures", "stage_proofs", "stage_robot"]
 
 def stage_paper_figures(report: Report, figdir: Path, params: TFSParams) -> None:
+    """Add the section with the paper's Figures 1 and 3 (one primitive, unperturbed and perturbed) to ``report``.
+
+    Parameters
+    ----------
+    report : Report
+        The document written to.
+    figdir : Path
+        Folder of the figure files.
+    params : TFSParams
+        The TFS parameters plotted.
+    """
     from tfs.figures import figure1_data, figure3_data, plot_figure1, plot_figure3
 
     sec = report.section("Figures 1 and 3: the primitives, and a perturbed plan")
@@ -48,6 +59,17 @@ def stage_paper_figures(report: Report, figdir: Path, params: TFSParams) -> None
 
 
 def stage_figure2(report: Report, figdir: Path, params: TFSParams) -> None:
+    """Add the section with Figure 2 (a fitted elbow reach of the bundled recording) to ``report``.
+
+    Parameters
+    ----------
+    report : Report
+        The document written to.
+    figdir : Path
+        Folder of the figure files.
+    params : TFSParams
+        The TFS parameters of the fit.
+    """
     from tfs.datasets import bundled, load_recording
     from tfs.figures import figure2_data, plot_figure2
 
@@ -71,6 +93,22 @@ def stage_figure2(report: Report, figdir: Path, params: TFSParams) -> None:
 
 
 def stage_proofs(report: Report, params: TFSParams, model=None) -> list:
+    """Add the stability section (paper-level claims, and every piece of ``model`` when given) to ``report``.
+
+    Parameters
+    ----------
+    report : Report
+        The document written to.
+    params : TFSParams
+        The parameters of the paper-level claims.
+    model : Model, optional
+        A fitted model whose pieces are verified as they run.
+
+    Returns
+    -------
+    list of Certificate
+        Every certificate shown (empty when the stage failed).
+    """
     sec = report.section("Stability claims (proofs/)")
 
     def work():
