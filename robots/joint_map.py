@@ -7,7 +7,7 @@ canonical DOF, the URDF joint, a sign and a zero offset:
     q[joint] = offset_rad + sign * theta[dof]          theta[dof] = sign * (q[joint] - offset_rad)
 
 The maps are data files, ``robots/data/joint_maps/<robot>.json``; how each sign was checked (forward kinematics
-of a known posture) is written in ``robots/data/joint_maps/README.md`` and tested in tests/test_robots.py.
+of a known posture) is written in ``robots/data/joint_maps/README.md`` and tested in tests/robots/test_robots.py.
 Canonical angles are anatomical: positive shoulder flexion raises the hand anteriorly, positive abduction moves
 it laterally, positive rotation is internal (with the elbow flexed the hand moves medially), positive elbow
 flexion brings the wrist towards the shoulder; 0 is the anatomical posture (arm hanging, elbow straight).

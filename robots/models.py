@@ -70,7 +70,7 @@ _G_Y = (0.0, -GRAVITY_MPS2, 0.0)
 _G_Z = (0.0, 0.0, -GRAVITY_MPS2)
 
 #: Named robots. Every one parses with ``pinocchio.buildModelFromUrdf`` without a free-flyer (nq == nv, revolute
-#: joints only) and has a right arm with shoulder and elbow joints (checked by tests/test_robots.py).
+#: joints only) and has a right arm with shoulder and elbow joints (checked by tests/robots/test_robots.py).
 ROBOTS: dict[str, RobotSpec] = {
     "human": RobotSpec(
         urdf="human_description/robots/human.urdf",
