@@ -5,20 +5,20 @@ Layers (by path):
 - core:   ``tfs/`` except ``tfs/app/``  (the maths: primitives, models, fit, replay, datasets, trainer)
 - robots: ``robots/``                   (the humanoid: Pinocchio models, computed-torque control)
 - proofs: ``proofs/``                   (exact stability proofs and certificates)
-- app:    ``tfs/app/``                  (composition: command line, demo, report, plots of robots and proofs);
-          ``tfs_cli/``, its former location, counts as app while it exists
+- app:    ``tfs/app/``                  (composition: command line, demo, report, plots of robots and proofs)
 
 Rules (every ``import`` / ``from ... import`` anywhere in a module, function bodies included, and every
 ``importlib.import_module("...")`` / ``__import__("...")`` with a literal name):
 
-1. the core imports none of robots, proofs, tfs.app, tfs_cli;
-2. robots imports neither proofs nor tfs.app (nor tfs_cli);
-3. proofs imports neither robots nor tfs.app (nor tfs_cli);
+1. the core imports none of robots, proofs, tfs.app;
+2. robots imports neither proofs nor tfs.app;
+3. proofs imports neither robots nor tfs.app;
 4. nothing outside the app layer imports it (tests excluded; bench/ is checked too);
 5. no private import across layers: no ``from x import _name`` (nor a private module ``x._y``) where x is in
    another layer than the importing module;
-6. ``import tfs`` (in a fresh interpreter) loads no robots, proofs, tfs.app or tfs_cli module;
-7. no module of tfs/, robots/, proofs/ (tfs_cli/ while it exists) is over MAX_MODULE_LINES lines.
+6. ``import tfs`` (in a fresh interpreter) loads no robots, proofs or tfs.app module;
+7. no module of tfs/, robots/, proofs/ is over MAX_MODULE_LINES lines;
+8. every name of the package face (``tfs.__all__``) resolves, to a core object.
 """
 
 from __future__ import annotations
@@ -37,13 +37,13 @@ from tests.support import PROJECT_ROOT
 
 MAX_MODULE_LINES = 450
 
-APP = ("tfs.app", "tfs_cli")  # the composition layer (tfs_cli: its former location)
+APP = ("tfs.app",)  # the composition layer
 FORBIDDEN = {  # layer -> module prefixes it may not import
     "core": ("robots", "proofs") + APP,
     "robots": ("proofs",) + APP,
     "proofs": ("robots",) + APP,
 }
-PACKAGES = ("tfs", "robots", "proofs", "tfs_cli")  # the installed packages (rules 1-5, 7; tfs_cli while it exists)
+PACKAGES = ("tfs", "robots", "proofs")  # the installed packages (rules 1-5, 7)
 ALSO_CHECKED_FOR_APP_IMPORTS = ("bench",)  # rule 4 only
 
 
@@ -157,7 +157,7 @@ def test_no_private_import_across_layers():
 def test_import_tfs_loads_no_robot_proof_or_app_module():
     """Rule 6, in a fresh interpreter (the static rules cannot see what a package's __init__ pulls in)."""
     code = ("import json, sys, tfs; print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in "
-            "('robots', 'proofs', 'tfs_cli') or m == 'tfs.app' or m.startswith('tfs.app.'))))")
+            "('robots', 'proofs') or m == 'tfs.app' or m.startswith('tfs.app.'))))")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(PROJECT_ROOT), os.environ.get("PYTHONPATH", "")]))
     run = subprocess.run([sys.executable, "-c", code], cwd=PROJECT_ROOT, env=env, capture_output=True, text=True,
                          timeout=300)
@@ -177,3 +177,20 @@ def test_no_module_is_over_the_size_limit():
     print("largest modules:", ", ".join(f"{path} {n}" for n, path in sizes[:5]))
     over = [f"{path}: {n} lines" for n, path in sizes if n > MAX_MODULE_LINES]
     assert not over, f"modules over {MAX_MODULE_LINES} lines:\n" + "\n".join(over)
+
+
+def test_the_package_face_resolves_to_core_objects():
+    """Rule 8: every name of ``tfs.__all__`` is there, defined in the core, and loading them all loads no
+    robot, proof or app module (fresh interpreter)."""
+    code = ("import json, sys, tfs\n"
+            "where = {n: getattr(getattr(tfs, n), '__module__', getattr(getattr(tfs, n), '__name__', 'tfs')) "
+            "for n in tfs.__all__ if n != '__version__'}\n"
+            "loaded = sorted(m for m in sys.modules if m.split('.')[0] in ('robots', 'proofs') or m.startswith('tfs.app'))\n"
+            "print(json.dumps([where, loaded]))")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(PROJECT_ROOT), os.environ.get("PYTHONPATH", "")]))
+    run = subprocess.run([sys.executable, "-c", code], cwd=PROJECT_ROOT, env=env, capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode == 0, run.stderr
+    where, loaded = json.loads(run.stdout.strip().splitlines()[-1])
+    assert {n: layer_of(m) for n, m in where.items() if layer_of(m) != "core"} == {}
+    assert loaded == []

@@ -1,6 +1,6 @@
 """Docstrings of the public API, read from the source (no import): numpydoc that Sphinx can render.
 
-Public API: the functions and classes of every module of tfs/, robots/, proofs/ (and tfs_cli/ while it exists)
+Public API: the functions and classes of every module of tfs/, robots/, proofs/
 whose names do not start with ``_`` (private modules ``_x.py`` excluded), and the methods and properties of those
 classes whose names do not start with ``_``.
 
@@ -28,7 +28,7 @@ from tests.support import PROJECT_ROOT
 
 numpydoc_docscrape = pytest.importorskip("numpydoc.docscrape", reason="numpydoc is in the test extra")
 
-PACKAGES = ("tfs", "robots", "proofs", "tfs_cli")
+PACKAGES = ("tfs", "robots", "proofs")
 AD_HOC = re.compile(r"\b\w+ : [^\n]*\s—\s")
 
 
