@@ -22,6 +22,7 @@ from tfs import PAPER
 from tfs.datasets import bundled, load_recording
 from tfs.model import fit_model
 from tfs.params import CONTROL_RATE_HZ
+from tfs.plan_sample import PlanSample
 from tfs.stepper import Stepper
 
 
@@ -43,7 +44,7 @@ class _TFSAllJoints:
         thd = self.st.theta_dot.copy()
         thdd = (thd - self._thd) * self.rate_hz
         self._thd = thd
-        return self.q0 + self.st.theta, thd, thdd
+        return PlanSample(theta=self.q0 + self.st.theta, theta_dot=thd, theta_ddot=thdd)
 
 
 def main(argv=None) -> int:

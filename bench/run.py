@@ -52,9 +52,9 @@ def stepper_error(rate_hz: float, *, one_step: bool = False) -> float:
     fixed = {"max_step_s": 1.0, "tolerance_rad": math.inf} if one_step else {}
     st = Stepper(1, PAPER, rate_hz=rate_hz, **fixed)
     st.configure(G=[1.0], w=w[None, :])
-    theta = st.run(int(round(3.0 * rate_hz)))["theta"][:, 0]
+    theta = st.run(int(round(3.0 * rate_hz))).theta[:, 0]
     ref = reference_rollout(PAPER, G=1.0, w=w, t_s=np.arange(theta.size) / rate_hz, rtol=1e-11, atol=1e-13)
-    return float(np.max(np.abs(theta - ref["theta"])))
+    return float(np.max(np.abs(theta - ref.theta)))
 
 
 def fit_ms_4dof_10s(method: str) -> float:

@@ -148,7 +148,7 @@ def ui_prmd(recs, joints) -> dict:
                     continue
                 learned.append(T.learned_deviation(ref, f))
                 calibrated.append(learned[-1] / ref.s_half)
-                score.append(-T.score_features(ref, f)[0])  # higher = worse, as the deviations
+                score.append(-T.score_features(ref, f).score)  # higher = worse, as the deviations
                 unsup.append(T.unsupervised_deviation(ref, f))
                 base.append(T.trajectory_rmse(r.select(joints), tc))
                 tlearned.append(trajectory_deviation(f))
@@ -169,7 +169,7 @@ def ui_prmd(recs, joints) -> dict:
             if r.info.subject != s or not moves(r):
                 continue
             try:
-                best, _ = T.classify(r, refs)
+                best = T.classify(r, refs).reference
             except T.TrainerError:
                 best = None
             recog_n += 1
@@ -195,8 +195,7 @@ def ue_adl(root: Path) -> dict:
             if r.info.participant != p:
                 continue
             try:
-                best, _ = T.classify(r, refs)
-                guess = best.name
+                guess = T.classify(r, refs).reference.name
             except T.TrainerError:
                 guess = "?"
             n += 1

@@ -46,7 +46,7 @@ def _settles(params, G, w, hold_piece_rad) -> bool:
                               theta_R=hold_piece_rad)
     except RuntimeError:
         return False
-    err = np.abs(r["theta"] - float(np.sum(w)) * c)
+    err = np.abs(r.theta - float(np.sum(w)) * c)
     if not np.all(np.isfinite(err)):
         return False
     last = err[t >= HOLD_S - 6.0]

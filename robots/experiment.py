@@ -15,6 +15,8 @@ from typing import Callable
 
 import numpy as np
 
+from tfs.plan_sample import PlanSample
+
 from .control import DEFAULT_CONTROL, ControlSettings, Push, SimulationResult, TimeIndexedPlanner, simulate
 from .joint_map import JointMap
 from .models import Robot
@@ -116,11 +118,11 @@ class TFSPlanner:
         self._theta_dot = self._planner.theta_dot
 
     def step(self, theta_R):
-        """One control period: the plan fed ``theta_R`` [rad]; returns ``(theta, theta_dot, theta_ddot)``."""
-        theta, theta_dot, _ = self._planner.step(theta_R)
-        theta_ddot = (theta_dot - self._theta_dot) * self.rate_hz
-        self._theta_dot = theta_dot
-        return theta, theta_dot, theta_ddot
+        """One control period: the plan fed ``theta_R`` [rad], as a :class:`tfs.plan_sample.PlanSample`."""
+        s = self._planner.step(theta_R)
+        theta_ddot = (s.theta_dot - self._theta_dot) * self.rate_hz
+        self._theta_dot = s.theta_dot
+        return PlanSample(theta=s.theta, theta_dot=s.theta_dot, theta_ddot=theta_ddot)
 
 
 @dataclass(frozen=True)

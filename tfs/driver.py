@@ -154,9 +154,9 @@ def run_chain(pieces: Sequence[ChainPiece], *, theta0: float, v0: float, rate_hz
         if n_full > 0:
             k0 = int(cur)
             r = st.run(n_full, theta_R=None if seq is None else (seq[k0:k0 + n_full] - offset)[:, None])
-            out["theta"][k0 + 1:k0 + n_full + 1] = offset + r["theta"][1:, 0]
-            out["theta_dot"][k0 + 1:k0 + n_full + 1] = r["theta_dot"][1:, 0]
-            out["theta_ddot"][k0 + 1:k0 + n_full + 1] = r["theta_ddot"][1:, 0]
+            out["theta"][k0 + 1:k0 + n_full + 1] = offset + r.theta[1:, 0]
+            out["theta_dot"][k0 + 1:k0 + n_full + 1] = r.theta_dot[1:, 0]
+            out["theta_ddot"][k0 + 1:k0 + n_full + 1] = r.theta_ddot[1:, 0]
             which[k0 + 1:k0 + n_full + 1] = j
             cur = float(k0 + n_full)
         if cur < end:  # the end lies between grid points: step up to the next piece's instant
@@ -197,8 +197,8 @@ def reference_chain(pieces: Sequence[ChainPiece], *, theta0: float, v0: float, t
         N = p.params.n_primitives
         r = reference_rollout(p.params, G=p.goal - th, w=p.weights, t_s=grid, v0=np.full(N, thd), rtol=rtol,
                               atol=atol)
-        out[inside] = th + r["theta"][1:1 + int(inside.sum())]
+        out[inside] = th + r.theta[1:1 + int(inside.sum())]
         if b == math.inf:
             break
-        th, thd = th + float(r["theta"][-1]), float(r["theta_dot"][-1])
+        th, thd = th + float(r.theta[-1]), float(r.theta_dot[-1])
     return out

@@ -146,7 +146,7 @@ def primitive_regressors(params: TFSParams, G, *, n_samples: int, rate_hz: float
         v_init = np.broadcast_to(np.asarray(v0, float).reshape(D, -1), (D, params.n_primitives))
     st.reset(v=v_init)
     out = st.run(int(n_samples) - 1, record_state=True)
-    return out["x"], out["v"]
+    return out.x, out.v
 
 
 @functools.lru_cache(maxsize=64)

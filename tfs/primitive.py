@@ -15,7 +15,7 @@ import numpy as np
 from .learning import DEFAULT_RELATIVE_RIDGE, LearningError, RecursiveLeastSquares, fit_constrained, primitive_regressors, savgol_velocity
 from .params import PAPER, TFSParams
 from .recording import implausible_angle
-from .stepper import Stepper
+from .stepper import Stepper, StepperRun
 
 __all__ = ["MovementPrimitive", "Rollout", "PlanState"]
 
@@ -163,8 +163,8 @@ class MovementPrimitive:
                     raise ValueError(f"theta_R callable must return {D} finite angles [rad], got {value!r}")
                 for _ in range(int(substeps)):
                     st.step(value - self.start)
-            if record_state:
-                out["x"], out["v"] = xs, vs
+            out = StepperRun(theta=out["theta"], theta_dot=out["theta_dot"], theta_ddot=out["theta_ddot"],
+                             x=xs, v=vs)
         else:
             seq = None
             if theta_R is not None:
@@ -176,11 +176,11 @@ class MovementPrimitive:
             out = st.run(n_steps, substeps=substeps, theta_R=seq, record_state=record_state)
         return Rollout(
             time_s=np.arange(n_steps + 1) * st.h,
-            theta=out["theta"] + self.start,
-            theta_dot=out["theta_dot"],
-            theta_ddot=out["theta_ddot"],
-            x=out.get("x"),
-            v=out.get("v"),
+            theta=out.theta + self.start,
+            theta_dot=out.theta_dot,
+            theta_ddot=out.theta_ddot,
+            x=out.x,
+            v=out.v,
         )
 
     @classmethod

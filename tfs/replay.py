@@ -34,11 +34,12 @@ import numpy as np
 
 from .model import MovementModel
 from .params import validate_rate_hz
+from .plan_sample import PlanSample
 from .primitive import PlanState
 from .driver import ChainPiece, grid_position, period_events, run_chain
 from .stepper import MAX_RATE_HZ, MIN_RATE_HZ, Stepper, StepperError
 
-__all__ = ["ReplayError", "Plan", "Planner", "replay", "relative_rmse", "POLICIES",
+__all__ = ["ReplayError", "Plan", "Planner", "PlanSample", "replay", "relative_rmse", "POLICIES",
            "DEFAULT_TOLERANCE_RAD"]
 
 POLICIES = ("timed", "triggered")
@@ -113,28 +114,33 @@ def _served(fn, rate: float):
 class Planner:
     """Incremental replay of a model for a control loop: one :meth:`step` per control period.
 
+    :meth:`step` advances the plan by one period with ``theta_R`` held over it and returns the plan at the
+    end of the period (a :class:`PlanSample`: absolute [rad], [rad/s], [rad/s^2], new arrays).
+    ``planner.time_s`` is that time. A piece that takes over inside a period does so at its instant: the period
+    is cut there (:func:`tfs.driver.period_events`), as :func:`tfs.driver.run_chain` does, so the planner's
+    samples are those of :func:`replay` at every rate.
+
     Parameters
     ----------
     model : MovementModel
-    rate_hz : float
+        The model to replay.
+    rate_hz : float, optional
         Control rate (period h = 1 / rate_hz) [Hz]; default the model's rate.
-    policy : "timed" or "triggered".
+    policy : {"timed", "triggered"}
+        When the pieces take over (module docstring).
     substeps : int, optional
         At least this many ROS2 steps per period (the stepper's rule takes as many as
         the state needs in any case, :func:`tfs.stepper.next_step_s`).
     tolerance_rad : float
         The triggered policy's tolerance [rad].
 
-    Use::
+    Examples
+    --------
+    One control period, with the realised angles ``theta_R`` (D,) [rad] or None::
 
         planner.reset()
-        theta, theta_dot, theta_ddot = planner.step(theta_R)   # theta_R: realised angles (D,) [rad] or None
-
-    :meth:`step` advances the plan by one period with ``theta_R`` held over it and returns the plan at the
-    end of the period (absolute [rad], [rad/s], [rad/s^2], new arrays). ``planner.time_s`` is that time.
-    A piece that takes over inside a period does so at its instant: the period is cut there
-    (:func:`tfs.driver.period_events`), as :func:`tfs.driver.run_chain` does, so the planner's samples are those
-    of :func:`replay` at every rate.
+        sample = planner.step(theta_R)
+        sample.theta, sample.theta_dot, sample.theta_ddot
     """
 
     def __init__(self, model: MovementModel, *, rate_hz: float | None = None, policy: str = "timed",
@@ -225,6 +231,7 @@ class Planner:
 
     @property
     def theta_dot(self) -> np.ndarray:
+        """Current plan velocity (D,) [rad/s]."""
         return self._theta_dot.copy()
 
     @property
@@ -265,11 +272,18 @@ class Planner:
         if due:
             self._segment = max(self._pieces[d][self._j[d]][0] for d in range(self.model.n_dofs))
 
-    def step(self, theta_R=None):
-        """Advance one period; ``theta_R``: realised angles (D,) [rad], absolute, or None (unperturbed).
+    def step(self, theta_R=None) -> PlanSample:
+        """Advance one period; pieces due inside the period take over at their instants (the period is cut there).
 
-        Returns ``(theta, theta_dot, theta_ddot)``, each (D,), the plan at the end of the period. Pieces due
-        inside the period take over at their instants (the period is cut there).
+        Parameters
+        ----------
+        theta_R : array_like, shape (D,), optional
+            Realised angles held over the period [rad], absolute; None: unperturbed.
+
+        Returns
+        -------
+        PlanSample
+            The plan at the end of the period (new arrays).
         """
         st = self._stepper
         tr = None
@@ -291,7 +305,7 @@ class Planner:
         self._theta = theta = self._offset + st.theta
         self._theta_dot = theta_dot = st.theta_dot.copy()
         self._theta_ddot = theta_ddot = st.theta_ddot.copy()
-        return theta.copy(), theta_dot.copy(), theta_ddot.copy()
+        return PlanSample(theta=theta.copy(), theta_dot=theta_dot.copy(), theta_ddot=theta_ddot.copy())
 
 
 def _replay_timed_chunks(model: MovementModel, rate: float, substeps: int, n_steps: int, theta_R):
@@ -380,8 +394,8 @@ def replay(model: MovementModel, *, rate_hz: float | None = None, policy: str = 
             value = theta_R(k / rate, PlanState(planner.theta, planner.theta_dot))
         else:
             value = None if seq is None else seq[k]
-        th, thd, thdd = planner.step(value)
-        rows.append((th, thd, thdd, planner.segment))
+        s = planner.step(value)
+        rows.append((s.theta, s.theta_dot, s.theta_ddot, planner.segment))
     T = len(rows)
     return Plan(time_s=np.arange(T) / rate, theta=np.array([r[0] for r in rows]),
                 theta_dot=np.array([r[1] for r in rows]), theta_ddot=np.array([r[2] for r in rows]),

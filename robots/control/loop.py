@@ -224,7 +224,8 @@ class _Loop:
             X[k] = x
             theta_R = q[idx] if ident else sign * (q[idx] - off)
             try:
-                th, thd, thdd = planner.step(theta_R)
+                sample = planner.step(theta_R)
+                th, thd, thdd = sample.theta, sample.theta_dot, sample.theta_ddot
             except (ValueError, RuntimeError) as exc:
                 off_plan = np.abs(theta_R - TH[k - 1]) if k else np.zeros(n)
                 if not (np.all(np.isfinite(off_plan)) and np.all(off_plan < _OFF_PLAN_RAD)):
@@ -232,7 +233,7 @@ class _Loop:
                                                        float(np.max(np.nan_to_num(off_plan, nan=np.inf))))) from exc
                 raise
             if k == 0:
-                for name, arr in (("theta", th), ("theta_d", thd), ("theta_dd", thdd)):
+                for name, arr in (("theta", th), ("theta_dot", thd), ("theta_ddot", thdd)):
                     if np.shape(arr) != (n,):
                         raise RobotError(f"planner.step returned {name} of shape {np.shape(arr)}, expected ({n},)")
             TH[k] = th

@@ -8,6 +8,7 @@ import numpy as np
 
 from robots.models import RobotError
 from tfs.params import CONTROL_RATE_HZ
+from tfs.plan_sample import PlanSample
 
 __all__ = ["HoldPlanner", "PlanSource", "TimeIndexedPlanner"]
 
@@ -18,16 +19,16 @@ class PlanSource(Protocol):
 
     ``reset(theta_R0)`` is called once with the initial realised angles, shape (n,) [rad]. ``step(theta_R)`` is
     called at the start of every period with the realised angles of the driven DOFs in canonical coordinates,
-    shape (n,) [rad] (a fresh array), and returns ``(theta, theta_d, theta_dd)``, each shape (n,)
-    ([rad], [rad/s], [rad/s^2]): the reference held over that period. The returned arrays are copied into the
-    logs before the next call, so a plan source may return views of its own buffers. A plan source that samples
-    at a fixed rate says so in a ``rate_hz`` attribute, which :func:`robots.control.simulate` checks against the
-    control rate.
+    shape (n,) [rad] (a fresh array), and returns a :class:`tfs.plan_sample.PlanSample` whose ``theta``,
+    ``theta_dot``, ``theta_ddot`` have shape (n,) ([rad], [rad/s], [rad/s^2]): the reference held over that
+    period. The returned arrays are copied into the logs before the next call, so a plan source may return views
+    of its own buffers. A plan source that samples at a fixed rate says so in a ``rate_hz`` attribute, which
+    :func:`robots.control.simulate` checks against the control rate.
     """
 
     def reset(self, theta_R0: np.ndarray) -> None: ...
 
-    def step(self, theta_R: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+    def step(self, theta_R: np.ndarray) -> PlanSample: ...
 
 
 class TimeIndexedPlanner:
@@ -60,21 +61,23 @@ class TimeIndexedPlanner:
             if a.shape != theta.shape or not np.all(np.isfinite(a)):
                 raise RobotError(f"{name} must be finite with the shape of theta {theta.shape}, got {a.shape}")
         self.rate_hz = float(rate_hz)
-        self._rows = [(theta[k], theta_d[k], theta_dd[k]) for k in range(theta.shape[0])]
-        self._hold = (theta[-1], np.zeros(theta.shape[1]), np.zeros(theta.shape[1]))
+        self._rows = [PlanSample(theta=theta[k], theta_dot=theta_d[k], theta_ddot=theta_dd[k])
+                      for k in range(theta.shape[0])]
+        self._hold = PlanSample(theta=theta[-1], theta_dot=np.zeros(theta.shape[1]),
+                                theta_ddot=np.zeros(theta.shape[1]))
         self._k = 0
 
     @property
     def n_dofs(self) -> int:
         """Number of DOFs n."""
-        return self._hold[0].shape[0]
+        return self._hold.theta.shape[0]
 
     def reset(self, theta_R0: np.ndarray) -> None:
         """Rewind to the first row (``theta_R0`` is ignored)."""
         self._k = 0
 
-    def step(self, theta_R: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The next row ``(theta, theta_d, theta_dd)``; after the last row: hold its angle at rest."""
+    def step(self, theta_R: np.ndarray) -> PlanSample:
+        """The next row; after the last row: hold its angle at rest."""
         k = self._k
         self._k = k + 1
         rows = self._rows
@@ -97,8 +100,8 @@ class HoldPlanner:
     def reset(self, theta_R0: np.ndarray) -> None:
         """Latch ``theta`` (default: ``theta_R0``), zero velocity and acceleration."""
         th = np.array(theta_R0, dtype=float) if self._theta is None else self._theta
-        self._out = (th, np.zeros_like(th), np.zeros_like(th))
+        self._out = PlanSample(theta=th, theta_dot=np.zeros_like(th), theta_ddot=np.zeros_like(th))
 
-    def step(self, theta_R: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def step(self, theta_R: np.ndarray) -> PlanSample:
         """The latched reference."""
         return self._out

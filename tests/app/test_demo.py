@@ -45,14 +45,14 @@ class _Images(html.parser.HTMLParser):
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory):
     out = tmp_path_factory.mktemp("demo")
-    html_path, failures = run_demo(out, settings=DemoSettings(quick=True, command_line="pytest"), force=True,
-                                   log=lambda _msg: None)
-    return out, html_path, failures
+    run = run_demo(out, settings=DemoSettings(quick=True, command_line="pytest"), force=True,
+                   log=lambda _msg: None)
+    return out, run.html_path, run.failures
 
 
 def test_quick_demo_has_no_failed_stage(quick_report):
     _, _, failures = quick_report
-    assert failures == []
+    assert failures == ()
 
 
 def test_html_is_self_contained_with_every_image(quick_report):
@@ -99,8 +99,8 @@ def test_a_failed_stage_is_named_in_the_report(tmp_path, monkeypatch):
         raise RuntimeError("simulated failure")
 
     monkeypatch.setattr("tfs.figures.figure3_data", broken)
-    html_path, failures = run_report(None, tmp_path / "paper", settings=DemoSettings(quick=True),
-                                     log=lambda _m: None)
+    run = run_report(None, tmp_path / "paper", settings=DemoSettings(quick=True), log=lambda _m: None)
+    html_path, failures = run.html_path, run.failures
     assert [f.stage for f in failures] == ["figures 1, 3"]
     assert "Stage <code>figures 1, 3</code> FAILED" in html_path.read_text()
     assert "simulated failure" in (tmp_path / "paper" / "report.md").read_text()

@@ -53,7 +53,8 @@ class PlannerMachine(RuleBasedStateMachine):
 
     def _step(self):
         p = self.planner
-        theta, theta_dot, theta_ddot = p.step(self.theta_R)
+        s = p.step(self.theta_R)
+        theta, theta_dot, theta_ddot = s.theta, s.theta_dot, s.theta_ddot
         self.ticks += 1
         np.testing.assert_array_equal(theta, p.theta)
         np.testing.assert_array_equal(theta_dot, p.theta_dot)

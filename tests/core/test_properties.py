@@ -38,11 +38,11 @@ def test_mixture_converges_to_goal(G, w, state):
     st.reset(x=x0[None, :], v=v0[None, :])
     tol = 1e-3 * (1 + abs(G))
     out = st.run(int(_settle_time_s(G) * RATE_HZ))
-    assert np.all(np.isfinite(out["theta"]))
+    assert np.all(np.isfinite(out.theta))
     for _ in range(int(_settle_time_s(0.0))):
         if np.max(np.abs(st.x - G)) < tol:
             break
-        assert np.all(np.isfinite(st.run(int(RATE_HZ))["theta"]))
+        assert np.all(np.isfinite(st.run(int(RATE_HZ)).theta))
     assert np.max(np.abs(st.x - G)) < tol
     assert abs(st.theta[0] - w.sum() * G) < 1e-3 * (1 + abs(G)) * np.abs(w).sum()
 
@@ -61,9 +61,9 @@ def test_lyapunov_function_never_increases_along_the_stepper(params, G, data):
     st.configure(G=[G], w=np.full((1, N), 1.0 / N))
     st.reset(x=x0[None, :], v=v0[None, :])
     out = st.run(1260, record_state=True)
-    V = dynamics.lyapunov_function().map(out["x"].shape[0])
+    V = dynamics.lyapunov_function().map(out.x.shape[0])
     for i in range(N):
-        Vi = np.asarray(V(out["x"][:, 0, i], out["v"][:, 0, i], G, params.tau[i], params.gamma, params.eps,
+        Vi = np.asarray(V(out.x[:, 0, i], out.v[:, 0, i], G, params.tau[i], params.gamma, params.eps,
                           params.beta)).ravel()
         increase = np.diff(Vi)
         assert np.all(increase <= 1e-9 * (1.0 + Vi[:-1])), (i, increase.max())

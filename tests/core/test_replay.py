@@ -109,7 +109,7 @@ def test_timed_replay_reproduces_the_fit_and_the_planner_agrees(drinking):
     assert np.all(relative_rmse(rec.angles_rad, plan.theta) < 0.005)
     p = Planner(m)
     p.reset()
-    rows = [p.theta] + [p.step(None)[0] for _ in range(plan.time_s.size - 1)]
+    rows = [p.theta] + [p.step(None).theta for _ in range(plan.time_s.size - 1)]
     np.testing.assert_allclose(np.array(rows), plan.theta, atol=ATOL_SAME_MATH)
 
 
@@ -120,8 +120,8 @@ def test_planner_reset_restarts(drinking):
     p.reset()
     again = [p.step(None) for _ in range(50)]
     for a, b in zip(first, again):
-        for x, y in zip(a, b):
-            np.testing.assert_array_equal(x, y)
+        for k in ("theta", "theta_dot", "theta_ddot"):
+            np.testing.assert_array_equal(getattr(a, k), getattr(b, k))
     assert p.time_s == pytest.approx(50 / 420.0)
 
 
@@ -212,7 +212,7 @@ def test_planner_off_the_grid_agrees_with_replay(drinking):
     _, m = drinking
     plan = replay(m, rate_hz=420.0)
     p = Planner(m, rate_hz=420.0)
-    rows = [p.theta] + [p.step(None)[0] for _ in range(plan.time_s.size - 1)]
+    rows = [p.theta] + [p.step(None).theta for _ in range(plan.time_s.size - 1)]
     np.testing.assert_allclose(np.array(rows), plan.theta, atol=ATOL_TWO_CUTS_RAD)
     for d in range(m.n_dofs):
         np.testing.assert_allclose(p._switches[d], plan.switch_times_s[d], atol=1e-12)

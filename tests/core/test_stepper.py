@@ -17,14 +17,14 @@ def _fixed_step_theta(params, rate_hz, duration_s, G=1.0, w=None, backend="auto"
     w = UNIFORM if w is None else w
     st = Stepper(1, params, rate_hz=rate_hz, backend=backend, max_step_s=1.0, tolerance_rad=math.inf)
     st.configure(G=[G], w=w[None, :])
-    return st.run(int(round(duration_s * rate_hz)))["theta"][:, 0]
+    return st.run(int(round(duration_s * rate_hz))).theta[:, 0]
 
 
 def test_error_at_420hz_against_cvodes_reference():
     rate, T = 420.0, 3.0
     theta = _fixed_step_theta(PAPER, rate, T)
     ref = reference_rollout(PAPER, G=1.0, w=UNIFORM, t_s=np.arange(theta.size) / rate)
-    assert np.max(np.abs(theta - ref["theta"])) <= 1e-4
+    assert np.max(np.abs(theta - ref.theta)) <= 1e-4
 
 
 def test_second_order_convergence():
@@ -33,7 +33,7 @@ def test_second_order_convergence():
     for rate in rates:
         theta = _fixed_step_theta(PAPER, rate, 1.0)
         ref = reference_rollout(PAPER, G=1.0, w=UNIFORM, t_s=np.arange(theta.size) / rate)
-        errors.append(np.max(np.abs(theta - ref["theta"])))
+        errors.append(np.max(np.abs(theta - ref.theta)))
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all(orders > 1.7), (errors, orders)
     assert np.all(orders < 2.5), (errors, orders)
@@ -46,15 +46,15 @@ def test_stable_and_convergent_at_every_rate(rate_hz, tau_max):
     st = Stepper(1, params, rate_hz=rate_hz)
     st.configure(G=[1.0], w=UNIFORM[None, :])
     out = st.run(int(6 * rate_hz))
-    assert np.all(np.isfinite(out["theta"]))
-    assert np.max(np.abs(out["theta"])) < 1.01
-    assert abs(out["theta"][-1, 0] - 1.0) < 1e-3
+    assert np.all(np.isfinite(out.theta))
+    assert np.max(np.abs(out.theta)) < 1.01
+    assert abs(out.theta[-1, 0] - 1.0) < 1e-3
     # goal switches without reset, including to a tiny goal (fast rate up to ~8e5 1/s)
     for G in (-0.5, 0.01):
         st.configure(G=[G])
         out = st.run(int(30 * rate_hz))
-        assert np.all(np.isfinite(out["theta"])) and np.max(np.abs(out["theta"])) < 1.5
-        assert abs(out["theta"][-1, 0] - G) < 2e-3
+        assert np.all(np.isfinite(out.theta)) and np.max(np.abs(out.theta)) < 1.5
+        assert abs(out.theta[-1, 0] - G) < 2e-3
 
 
 def _rk4_theta(params, rate_hz, duration_s, G=1.0):
@@ -104,7 +104,7 @@ def test_compiled_and_casadi_backends_agree():
     for backend in ("auto", "casadi"):
         st = Stepper(3, PAPER, rate_hz=420, backend=backend)
         st.configure(G=[0.5, -1.0, 0.02], w=w)
-        runs.append(st.run(200, theta_R=np.tile([0.1, -0.2, 0.0], (200, 1)))["theta"])
+        runs.append(st.run(200, theta_R=np.tile([0.1, -0.2, 0.0], (200, 1))).theta)
     np.testing.assert_allclose(runs[0], runs[1], rtol=1e-12, atol=1e-13)
 
 
@@ -113,9 +113,9 @@ def test_feedback_matches_reference_with_constant_theta_R():
     rate = 1000.0
     st = Stepper(1, PAPER, rate_hz=rate)
     st.configure(G=[1.0], w=UNIFORM[None, :])
-    out = st.run(4000, theta_R=np.full((4000, 1), 0.2))["theta"][:, 0]
+    out = st.run(4000, theta_R=np.full((4000, 1), 0.2)).theta[:, 0]
     ref = reference_rollout(PAPER, G=1.0, w=UNIFORM, theta_R=0.2, t_s=np.arange(4001) / rate)
-    assert np.max(np.abs(out - ref["theta"])) < 2e-5
+    assert np.max(np.abs(out - ref.theta)) < 2e-5
     expected = (PAPER.beta * 1.0 + PAPER.mu * 0.2) / (PAPER.beta + PAPER.mu)
     assert abs(out[-1] - expected) < 1e-4
 

@@ -50,7 +50,7 @@ def test_held_robot_stays_finite_and_converged(piece, hold, hold_s):
     n = int(round(hold_s * ROBOT_RATE_HZ))
     m = min(n, int(COMPARE_S * ROBOT_RATE_HZ))
     ref = reference_rollout(params, G=G, w=w, t_s=np.arange(m + 1) / ROBOT_RATE_HZ, v0=np.full(N, v0),
-                            theta_R=hold)["theta"]
+                            theta_R=hold).theta
     bound = ESCAPE_FACTOR * (abs(G) + abs(hold) + math.sqrt(params.eps / 0.005) + 0.01)
     escapes = not np.all(np.isfinite(ref)) or np.max(np.abs(ref)) > bound
     try:
@@ -58,10 +58,10 @@ def test_held_robot_stays_finite_and_converged(piece, hold, hold_s):
     except StepperError as exc:
         assert escapes, f"the stepper refused ({exc}) a solution that stays within {bound:.3g} rad"
         return
-    assert np.all(np.isfinite(out["theta"])) and np.all(np.isfinite(st_.x)) and np.all(np.isfinite(st_.v))
+    assert np.all(np.isfinite(out.theta)) and np.all(np.isfinite(st_.x)) and np.all(np.isfinite(st_.v))
     if not escapes:
         scale = 1.0 + float(np.max(np.abs(ref)))
-        assert np.max(np.abs(out["theta"][: m + 1, 0] - ref)) <= RTOL_REFERENCE * scale
+        assert np.max(np.abs(out.theta[: m + 1, 0] - ref)) <= RTOL_REFERENCE * scale
 
 
 @given(piece=fitted_pieces(), amp=st.floats(0.0, 0.5, **finite), freq_hz=st.floats(0.1, 5.0, **finite))

@@ -84,7 +84,7 @@ class StepperMachine(RuleBasedStateMachine):
             self.refused = True  # too stiff: a refusal, never inf or NaN (checked by the invariants)
             return
         for k in ("theta", "theta_dot", "theta_ddot"):
-            np.testing.assert_array_equal(out[k][-1], getattr(self.b, k))
+            np.testing.assert_array_equal(getattr(out, k)[-1], getattr(self.b, k))
 
     @precondition(lambda self: not self.refused)
     @rule(fraction=st.floats(0.0, 1.0, **finite), hold=holds)

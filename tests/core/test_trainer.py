@@ -130,8 +130,8 @@ def test_another_exercise_is_named_not_scored(recs):
     elbow_ref = T.make_reference([elbow], name="elbow")
     with pytest.raises(T.TrainerError, match="does not look like 'm07'.*closest to reference 'elbow'"):
         T.compare(ref, elbow, references=[ref, elbow_ref])
-    assert T.classify(elbow, [ref, elbow_ref])[0].name == "elbow"
-    assert T.classify(c, [ref, elbow_ref])[0].name == "m07"
+    assert T.classify(elbow, [ref, elbow_ref]).reference.name == "elbow"
+    assert T.classify(c, [ref, elbow_ref]).reference.name == "m07"
 
 
 def test_leave_one_subject_out_subset(shared_data):
@@ -242,4 +242,4 @@ def test_recognition_ignores_the_range_of_motion(recs):
     refs = [T.make_reference([c], name="m07"), T.make_reference([elbow], name="elbow")]
     half = Recording(time_s=t, joint_names=c.joint_names,
                      angles_rad=c.angles_rad[0] + 0.5 * (c.angles_rad - c.angles_rad[0]))
-    assert T.classify(half, refs)[0].name == "m07"
+    assert T.classify(half, refs).reference.name == "m07"

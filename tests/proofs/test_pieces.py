@@ -74,7 +74,7 @@ def test_signed_weight_counterexample_is_refuted_with_a_hold_that_does_not_settl
     assert sys.hold_rad[0] <= hold <= sys.hold_rad[1]
     t = np.linspace(0.0, 20.0, 2001)
     x0 = np.full(2, (4 * ce["G"] + 3 * hold) / (4 + 3 * ce["w"].sum())) + 1e-3  # a kick off the equilibrium
-    th = reference_rollout(ce["params"], G=ce["G"], w=ce["w"], t_s=t, x0=x0, theta_R=hold)["theta"]
+    th = reference_rollout(ce["params"], G=ce["G"], w=ce["w"], t_s=t, x0=x0, theta_R=hold).theta
     late = th[t > 15.0]
     assert np.ptp(late) > 1e-2  # it keeps swinging: no settling
     assert decide_servo(sys)[0] is Verdict.PROVED  # the servo stabilises it (VERIFICATION.md)
@@ -112,7 +112,7 @@ def test_proved_pieces_settle_held_anywhere_and_refuted_witnesses_do_not(piece, 
     t = np.linspace(0.0, 12.0 / abs(re), 200)
     kick = KICK_REL * scale
     r = reference_rollout(params, G=G, w=w, t_s=t, x0=np.full(w.size, c + kick), theta_R=h)
-    err = np.abs(r["theta"] - w.sum() * c)
+    err = np.abs(r.theta - w.sum() * c)
     if verdict is Verdict.PROVED:
         assert re < 0 and err[-1] <= 1e-3 * kick * max(1.0, float(np.abs(w).sum()))
     else:
@@ -163,12 +163,12 @@ def test_flipped_mu_changes_where_a_held_piece_settles(monkeypatch, restore_grap
     that a flipped mu fails)."""
     params, G, w, hold = PAPER, 0.5, np.full(20, 0.05), 0.2
     t = np.linspace(0.0, 30.0, 301)
-    good = reference_rollout(params, G=G, w=w, t_s=t, theta_R=hold)["theta"][-1]
+    good = reference_rollout(params, G=G, w=w, t_s=t, theta_R=hold).theta[-1]
     assert good == pytest.approx((4 * G + 3 * hold) / 7, abs=1e-6)
     original = tfs.dynamics.primitive_rhs
     _mutated(monkeypatch, lambda x, v, G_, tR, th, tau, gam, eps, beta, mu: original(x, v, G_, tR, th, tau, gam, eps,
                                                                                    beta, -mu))
-    bad = reference_rollout(params, G=G, w=w, t_s=t, theta_R=hold)["theta"][-1]
+    bad = reference_rollout(params, G=G, w=w, t_s=t, theta_R=hold).theta[-1]
     assert abs(bad - (4 * G + 3 * hold) / 7) > 1e-3
 
 

@@ -22,11 +22,12 @@ scheme itself (for its convergence-order test). How the tolerance was chosen: do
 
 from __future__ import annotations
 
-from .reference import reference_rollout
+from .reference import ReferenceRollout, reference_rollout
 from .scheme import (DEFAULT_MAX_STEP_S, DEFAULT_TOLERANCE_RAD, GAMMA_ROS2, MAX_RATE_HZ, MAX_STEPS_PER_CALL,
                      MIN_RATE_HZ, MIN_STEP_S, StepChoice, control_step, next_step_s, ros2_step_function)
-from .workspace import Stepper, StepperError, StepperWarning
+from .workspace import Stepper, StepperError, StepperRun, StepperWarning
 
 __all__ = ["ros2_step_function", "next_step_s", "StepChoice", "control_step", "Stepper", "StepperError",
-           "reference_rollout", "StepperWarning", "GAMMA_ROS2", "DEFAULT_MAX_STEP_S", "DEFAULT_TOLERANCE_RAD",
+           "StepperRun", "reference_rollout", "ReferenceRollout", "StepperWarning", "GAMMA_ROS2",
+           "DEFAULT_MAX_STEP_S", "DEFAULT_TOLERANCE_RAD",
            "MIN_RATE_HZ", "MAX_RATE_HZ", "MIN_STEP_S", "MAX_STEPS_PER_CALL"]

@@ -2,17 +2,43 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import casadi as ca
 import numpy as np
 
 from .. import dynamics
 from ..params import TFSParams
 
-__all__ = ["reference_rollout"]
+__all__ = ["reference_rollout", "ReferenceRollout"]
+
+
+@dataclass(frozen=True)
+class ReferenceRollout:
+    """The reference solution of one DOF's mixture on a time grid (:func:`reference_rollout`).
+
+    Angles are displacement coordinates (relative to the segment start).
+
+    Parameters
+    ----------
+    x : ndarray, shape (T, N)
+        The primitives' positions [rad].
+    v : ndarray, shape (T, N)
+        The primitives' velocities [rad/s].
+    theta : ndarray, shape (T,)
+        The mixture's plan, ``x @ w`` [rad].
+    theta_dot : ndarray, shape (T,)
+        Its velocity, ``v @ w`` [rad/s].
+    """
+
+    x: np.ndarray
+    v: np.ndarray
+    theta: np.ndarray
+    theta_dot: np.ndarray
 
 
 def reference_rollout(params: TFSParams, *, G, w, t_s, x0=None, v0=None, theta_R=None,
-                      rtol: float = 1e-10, atol: float = 1e-12) -> dict:
+                      rtol: float = 1e-10, atol: float = 1e-12) -> ReferenceRollout:
     """Adaptive reference solution (CasADi cvodes, BDF) of one DOF's mixture on the grid ``t_s``.
 
     Parameters
@@ -34,7 +60,7 @@ def reference_rollout(params: TFSParams, *, G, w, t_s, x0=None, v0=None, theta_R
 
     Returns
     -------
-    dict
+    ReferenceRollout
         ``x``, ``v`` of shape (T, N) and ``theta``, ``theta_dot`` of shape (T,).
     """
     n = params.n_primitives
@@ -57,4 +83,4 @@ def reference_rollout(params: TFSParams, *, G, w, t_s, x0=None, v0=None, theta_R
         sol = y0[None, :]
     xs, vs = sol[:, :n], sol[:, n:]
     wv = np.asarray(w, float)
-    return {"x": xs, "v": vs, "theta": xs @ wv, "theta_dot": vs @ wv}
+    return ReferenceRollout(x=xs, v=vs, theta=xs @ wv, theta_dot=vs @ wv)

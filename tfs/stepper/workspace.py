@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -19,7 +20,7 @@ from .compiled import ERRORS, compiled_step
 from .scheme import (DEFAULT_MAX_STEP_S, DEFAULT_TOLERANCE_RAD, MAX_RATE_HZ, MAX_STEPS_PER_CALL, MIN_RATE_HZ,
                      MIN_STEP_S, control_step, next_step_s, ros2_step_function)
 
-__all__ = ["Stepper", "StepperError", "StepperWarning"]
+__all__ = ["Stepper", "StepperError", "StepperWarning", "StepperRun"]
 
 
 class StepperWarning(UserWarning):
@@ -42,6 +43,33 @@ def _positive(name: str, value) -> float:
     if not (math.isfinite(v) and v > 0):
         raise ValueError(f"{name} must be a positive finite number, got {value!r}")
     return v
+
+
+@dataclass(frozen=True)
+class StepperRun:
+    """The plan recorded by :meth:`Stepper.run` after each period (row 0: the state before the first period).
+
+    Angles are in the stepper's displacement coordinates (relative to each DOF's segment start).
+
+    Parameters
+    ----------
+    theta : ndarray, shape (n_steps + 1, D)
+        The plan [rad].
+    theta_dot : ndarray, shape (n_steps + 1, D)
+        Its velocity [rad/s].
+    theta_ddot : ndarray, shape (n_steps + 1, D)
+        Its acceleration [rad/s^2].
+    x : ndarray, shape (n_steps + 1, D, N), optional
+        The primitives' positions [rad]; recorded with ``record_state=True``, else None.
+    v : ndarray, shape (n_steps + 1, D, N), optional
+        The primitives' velocities [rad/s]; recorded with ``record_state=True``, else None.
+    """
+
+    theta: np.ndarray
+    theta_dot: np.ndarray
+    theta_ddot: np.ndarray
+    x: np.ndarray | None = None
+    v: np.ndarray | None = None
 
 
 class Stepper:
@@ -167,13 +195,25 @@ class Stepper:
         else:
             self._advance_casadi(feedback, h)
 
-    def run(self, n_steps: int, *, substeps: int = 1, theta_R=None, record_state: bool = False) -> dict:
+    def run(self, n_steps: int, *, substeps: int = 1, theta_R=None, record_state: bool = False) -> StepperRun:
         """Advance ``n_steps`` periods and record the plan after each.
 
-        ``substeps``: at least this many ROS2 steps per period (the stepping rule may take more).
-        ``theta_R``: None (unperturbed) or an array (n_steps, D) [rad, displacement coordinates] held over each
-        period. Returns ``theta``, ``theta_dot``, ``theta_ddot`` of shape (n_steps + 1, D) (row 0: now) and,
-        with ``record_state``, ``x`` and ``v`` of shape (n_steps + 1, D, N).
+        Parameters
+        ----------
+        n_steps : int
+            Number of control periods to advance.
+        substeps : int
+            At least this many ROS2 steps per period (the stepping rule may take more).
+        theta_R : array_like, shape (n_steps, D), optional
+            The realised angle held over each period [rad, displacement coordinates]; None: unperturbed.
+        record_state : bool
+            Also record the primitives' state ``x``, ``v``.
+
+        Returns
+        -------
+        StepperRun
+            ``theta``, ``theta_dot``, ``theta_ddot`` of shape (n_steps + 1, D) (row 0: now) and, with
+            ``record_state``, ``x`` and ``v`` of shape (n_steps + 1, D, N).
         """
         n_steps, substeps = int(n_steps), int(substeps)
         if n_steps < 0 or substeps < 1:
@@ -211,9 +251,7 @@ class Stepper:
                     self.theta, self.theta_dot, self.theta_ddot)
                 if record_state:
                     xs[k + 1], vs[k + 1] = self.x, self.v
-        if record_state:
-            out["x"], out["v"] = xs, vs
-        return out
+        return StepperRun(theta=out["theta"], theta_dot=out["theta_dot"], theta_ddot=out["theta_ddot"], x=xs, v=vs)
 
     def _advance_casadi(self, feedback: bool, h: float, max_step: float | None = None) -> None:
         """The compiled driver's loop, evaluated through CasADi (the fallback without a C compiler)."""

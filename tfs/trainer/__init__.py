@@ -23,7 +23,7 @@ from .io import (
 )
 from .logistic import LogisticFit, fit_logistic
 from .plots import plot_comparison
-from .recognition import RECOGNITION_GROUPS, classify, recognition_distance, trajectory_rmse
+from .recognition import RECOGNITION_GROUPS, Recognition, classify, recognition_distance, trajectory_rmse
 from .reference import (
     CYCLIC_RATIO,
     GROUPS,
@@ -34,7 +34,7 @@ from .reference import (
     make_reference,
     unsupervised_deviation,
 )
-from .score import D_HALF, OTHER_EXERCISE_D, Comparison, compare, score_features
+from .score import D_HALF, OTHER_EXERCISE_D, Comparison, FeatureScore, compare, score_features
 from .settings import DEFAULT_TRAINER, TrainerError, TrainerSettings
 from .wording import Deviation, Description, describe
 
@@ -47,6 +47,8 @@ __all__ = [
     "Features",
     "Reference",
     "Comparison",
+    "FeatureScore",
+    "Recognition",
     "Deviation",
     "Description",
     "LogisticFit",

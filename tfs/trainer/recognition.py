@@ -10,6 +10,7 @@ apart whatever the range.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -18,12 +19,28 @@ from .features import Features, features
 from .reference import Reference
 from .settings import TrainerError
 
-__all__ = ["RECOGNITION_GROUPS", "recognition_distance", "classify", "trajectory_rmse"]
+__all__ = ["RECOGNITION_GROUPS", "Recognition", "recognition_distance", "classify", "trajectory_rmse"]
 
 RECOGNITION_GROUPS = ("shape", "start", "heading")
 """Feature groups of the recognition distance (:func:`recognition_distance`): the course, the start posture and
 the direction of movement, not its size or speed (an incorrect execution with a smaller range of motion is still
 the same exercise)."""
+
+
+@dataclass(frozen=True)
+class Recognition:
+    """The result of :func:`classify`.
+
+    Parameters
+    ----------
+    reference : Reference
+        The nearest reference.
+    distance : float
+        Its recognition distance (:func:`recognition_distance`, in spreads of its demonstrations).
+    """
+
+    reference: Reference
+    distance: float
 
 
 def recognition_distance(ref: Reference, f: Features) -> float:
@@ -45,7 +62,7 @@ def recognition_distance(ref: Reference, f: Features) -> float:
     return float(np.mean([np.sqrt(np.mean(z[g] ** 2)) for g in RECOGNITION_GROUPS]))
 
 
-def classify(recording, references: Sequence[Reference]) -> tuple[Reference, float]:
+def classify(recording, references: Sequence[Reference]) -> Recognition:
     """The reference closest to ``recording`` by :func:`recognition_distance` (each reference's cyclic alignment).
 
     References whose joints the recording lacks, or whose segments it cannot hold, are skipped.
@@ -58,10 +75,8 @@ def classify(recording, references: Sequence[Reference]) -> tuple[Reference, flo
 
     Returns
     -------
-    reference : Reference
-        The nearest reference.
-    distance : float
-        Its recognition distance.
+    Recognition
+        The nearest reference and its recognition distance.
 
     Raises
     ------
@@ -80,7 +95,7 @@ def classify(recording, references: Sequence[Reference]) -> tuple[Reference, flo
             best, best_d = ref, d
     if best is None:
         raise TrainerError("no reference can be compared with this recording: " + "; ".join(reasons[:5]))
-    return best, best_d
+    return Recognition(reference=best, distance=best_d)
 
 
 def trajectory_rmse(recording, references: Sequence, *, n_grid: int = 101) -> float:

@@ -26,7 +26,7 @@ from .reference import Reference, learned_deviation, unsupervised_deviation
 from .settings import TrainerError
 from .wording import describe
 
-__all__ = ["D_HALF", "OTHER_EXERCISE_D", "Comparison", "score_features", "compare"]
+__all__ = ["D_HALF", "OTHER_EXERCISE_D", "Comparison", "FeatureScore", "score_features", "compare"]
 
 D_HALF = 2.0
 """Unsupervised deviation (RMS z per group, averaged) that scores 50: two spreads of the correct demonstrations."""
@@ -80,7 +80,26 @@ class Comparison:
                 "cuts_s": self.features.cuts_s.tolist()}
 
 
-def score_features(ref: Reference, f: Features) -> tuple[float, str, float]:
+@dataclass(frozen=True)
+class FeatureScore:
+    """The result of :func:`score_features`.
+
+    Parameters
+    ----------
+    score : float
+        0-100 (not clipped).
+    method : str
+        ``'learned'`` or ``'unsupervised'``.
+    deviation : float
+        The learned s or the unsupervised D that was mapped.
+    """
+
+    score: float
+    method: str
+    deviation: float
+
+
+def score_features(ref: Reference, f: Features) -> FeatureScore:
     """Score features ``f`` against ``ref`` (module docstring: the two mappings).
 
     Parameters
@@ -91,18 +110,14 @@ def score_features(ref: Reference, f: Features) -> tuple[float, str, float]:
 
     Returns
     -------
-    score : float
-        0-100 (not clipped).
-    method : str
-        ``'learned'`` or ``'unsupervised'``.
-    deviation : float
-        The learned s or the unsupervised D that was mapped.
+    FeatureScore
+        The score (0-100, not clipped), the method and the deviation it mapped.
     """
     if ref.direction is not None:
         s = learned_deviation(ref, f)
-        return 100.0 * 2.0 ** (-max(s, 0.0) / ref.s_half), "learned", s
+        return FeatureScore(score=100.0 * 2.0 ** (-max(s, 0.0) / ref.s_half), method="learned", deviation=s)
     D = unsupervised_deviation(ref, f)
-    return 100.0 * 2.0 ** (-((D / D_HALF) ** 2)), "unsupervised", D
+    return FeatureScore(score=100.0 * 2.0 ** (-((D / D_HALF) ** 2)), method="unsupervised", deviation=D)
 
 
 def compare(reference: Reference, recording, *, references: Sequence[Reference] = ()) -> Comparison:
@@ -133,16 +148,17 @@ def compare(reference: Reference, recording, *, references: Sequence[Reference] 
         guess = ""
         if references:
             try:
-                best, dist = classify(recording, references)
-                guess = f"; it is closest to reference {best.name!r} (recognition distance {dist:.1f})"
+                best = classify(recording, references)
+                guess = (f"; it is closest to reference {best.reference.name!r} (recognition distance "
+                         f"{best.distance:.1f})")
             except TrainerError:
                 guess = "; none of the other references fits it either"
         raise TrainerError(f"{where}: this does not look like {reference.name!r}: its deviation is {D:.1f} "
                            f"spreads of the reference's demonstrations (above {OTHER_EXERCISE_D:g}){guess}. "
                            "Compare it with the reference of the exercise it is")
     z = reference.z(f)
-    score, method, dev = score_features(reference, f)
+    s = score_features(reference, f)
     words = describe(reference, f, z)
-    return Comparison(score=float(np.clip(score, 0.0, 100.0)), deviation=float(dev), unsupervised_d=D,
-                      method=method, reference_name=reference.name, per_dof=words.per_dof,
+    return Comparison(score=float(np.clip(s.score, 0.0, 100.0)), deviation=float(s.deviation), unsupervised_d=D,
+                      method=s.method, reference_name=reference.name, per_dof=words.per_dof,
                       per_segment=words.per_segment, deviations=words.deviations, features=f)

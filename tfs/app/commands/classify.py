@@ -24,9 +24,9 @@ def run(args) -> int:
     # the joints of every reference, once each (a reference the file lacks joints for is skipped by classify)
     names = list(dict.fromkeys(j for ref in refs for j in ref.joint_names))
     rec = load_recording_for(args.recording, names)
-    best, d = T.classify(rec, refs)
+    found = T.classify(rec, refs)
     if args.json:
-        print(json.dumps({"exercise": best.name, "recognition_distance": d}))
+        print(json.dumps({"exercise": found.reference.name, "recognition_distance": found.distance}))
     else:
-        print(f"{rec.source}: {best.name} (recognition distance {d:.2f})")
+        print(f"{rec.source}: {found.reference.name} (recognition distance {found.distance:.2f})")
     return 0

@@ -39,8 +39,8 @@ def run(args) -> int:
         args.output = DEFAULT_OUTPUT
         DEFAULT_OUTPUT.parent.mkdir(exist_ok=True)
     check_report_outputs(args.output, [("--recording", args.recording)])
-    _, failures = run_demo(args.output, settings=DemoSettings(quick=args.quick), force=args.force,
-                           recording_path=args.recording)
+    failures = run_demo(args.output, settings=DemoSettings(quick=args.quick), force=args.force,
+                        recording_path=args.recording).failures
     for f in failures:
         print(f"stage {f.stage!r} failed: {f.error}")
     return 1 if failures else 0

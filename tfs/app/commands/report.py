@@ -26,8 +26,8 @@ def run(args) -> int:
 
     check_report_outputs(args.output, [("MODEL", args.model), ("--robot", Path(args.robot))])
     pushes = None if args.push is None else parse_pushes(args.push)
-    _, failures = run_report(args.model, args.output, settings=DemoSettings(robot=args.robot, pushes=pushes),
-                             force=args.force)
+    failures = run_report(args.model, args.output, settings=DemoSettings(robot=args.robot, pushes=pushes),
+                          force=args.force).failures
     for f in failures:
         print(f"stage {f.stage!r} failed: {f.error}")
     return 1 if failures else 0

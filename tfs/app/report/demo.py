@@ -19,10 +19,10 @@ from tfs import __version__
 from tfs.files import ensure_folder
 from tfs.params import CONTROL_RATE_HZ, PAPER, SERVO_GAINS, TFSParams
 
-from .document import Report, run_stage
+from .document import Report, StageFailure, run_stage
 from .stages import stage_figure2, stage_model, stage_paper_figures, stage_proofs, stage_robot
 
-__all__ = ["DemoSettings", "run_demo", "run_report", "OutputExistsError"]
+__all__ = ["DemoSettings", "ReportRun", "run_demo", "run_report", "OutputExistsError"]
 
 DEFAULT_TIME_SCALE = 1.0
 """The demo performs the exercise at its recorded speed: the paper's push window (5.0-7.5 s) then covers the end
@@ -81,7 +81,42 @@ class DemoSettings:
         return ControlSettings(rate_hz=self.rate_hz, kp=self.kp, kd=self.kd, substeps=self.plant_substeps)
 
 
+@dataclass(frozen=True)
+class ReportRun:
+    """What :func:`run_demo` and :func:`run_report` produced.
+
+    Parameters
+    ----------
+    html_path : Path
+        The HTML report (``report.md``, ``model.json`` and ``figures/`` lie beside it).
+    failures : tuple of StageFailure
+        The stages that failed (shown in the report too); empty when every stage ran.
+    """
+
+    html_path: Path
+    failures: tuple[StageFailure, ...]
+
+
 def prepare_output(out_dir: str | Path, *, force: bool) -> Path:
+    """The report folder ``out_dir``, created with its ``figures/`` subfolder.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The report folder.
+    force : bool
+        Write into a non-empty folder (its files are overwritten).
+
+    Returns
+    -------
+    Path
+        ``out_dir``.
+
+    Raises
+    ------
+    OutputExistsError
+        When ``out_dir`` is not empty and ``force`` is not given.
+    """
     out = Path(out_dir)
     if out.exists() and any(out.iterdir()) and not force:
         raise OutputExistsError(f"output folder {out} exists and is not empty; choose another with -o or pass "
@@ -106,7 +141,7 @@ def _versions() -> dict:
 
 
 def run_demo(out_dir: str | Path, *, settings: DemoSettings = DemoSettings(), force: bool = False,
-             recording_path: str | Path | None = None, log=print) -> tuple[Path, list]:
+             recording_path: str | Path | None = None, log=print) -> ReportRun:
     """Run the whole job on the bundled default recording (or ``recording_path``).
 
     Parameters
@@ -124,10 +159,8 @@ def run_demo(out_dir: str | Path, *, settings: DemoSettings = DemoSettings(), fo
 
     Returns
     -------
-    html_path : Path
-        The HTML report.
-    failures : list of StageFailure
-        The stages that failed (shown in the report too).
+    ReportRun
+        The HTML report's path and the stages that failed.
 
     Raises
     ------
@@ -157,7 +190,7 @@ def run_demo(out_dir: str | Path, *, settings: DemoSettings = DemoSettings(), fo
 
 
 def run_report(model_path: str | Path | None, out_dir: str | Path, *, settings: DemoSettings = DemoSettings(),
-               force: bool = False, log=print) -> tuple[Path, list]:
+               force: bool = False, log=print) -> ReportRun:
     """The verification report of a fitted model file, or of the paper's parameters alone.
 
     Parameters
@@ -175,10 +208,8 @@ def run_report(model_path: str | Path | None, out_dir: str | Path, *, settings: 
 
     Returns
     -------
-    html_path : Path
-        The HTML report.
-    failures : list of StageFailure
-        The stages that failed (shown in the report too).
+    ReportRun
+        The HTML report's path and the stages that failed.
     """
     out = prepare_output(out_dir, force=force)
     figdir = out / "figures"
@@ -211,7 +242,7 @@ def run_report(model_path: str | Path | None, out_dir: str | Path, *, settings: 
 
 
 def _finish(report: Report, out: Path, settings: DemoSettings, params: TFSParams, model, path, t_start: float, log,
-            *, figure2: bool, trainer: bool = False) -> tuple[Path, list]:
+            *, figure2: bool, trainer: bool = False) -> ReportRun:
     """The stages every report shares (paper figures, claims, humanoid), the demo's Virtual Trainer
     (``trainer``), provenance, and the files."""
     figdir = out / "figures"
@@ -228,7 +259,7 @@ def _finish(report: Report, out: Path, settings: DemoSettings, params: TFSParams
     _provenance(report, settings, params, path, time.perf_counter() - t_start)
     html_path, _ = report.write(out)
     log(f"report: {html_path}")
-    return html_path, report.failures
+    return ReportRun(html_path=html_path, failures=tuple(report.failures))
 
 
 def _model_recording_section(report: Report, figdir: Path, model, params: TFSParams, out: Path) -> None:
