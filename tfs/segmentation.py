@@ -101,10 +101,12 @@ class SegmentationSettings:
                                     f"{self.speed_threshold_rel}, {self.dof_speed_threshold_rel}")
 
     def to_dict(self) -> dict:
+        """The settings as a JSON-ready dict (flags as bools, thresholds as floats)."""
         return {k: (v if isinstance(v, bool) else float(v)) for k, v in asdict(self).items()}
 
     @classmethod
     def from_dict(cls, data: dict) -> "SegmentationSettings":
+        """Settings from :meth:`to_dict`'s form; an unknown or missing key raises :class:`SegmentationError`."""
         return cls(**settings_kwargs(cls, data, what="segmentation setting", error=SegmentationError))
 
 
@@ -136,6 +138,7 @@ class Segmentation:
 
     @property
     def n_segments(self) -> int:
+        """Number of segments (one fewer than the boundaries)."""
         return int(self.boundaries.size - 1)
 
     @property
