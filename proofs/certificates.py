@@ -36,6 +36,20 @@ class CertificateError(ValueError):
 
 # ------------------------------------------------------------------------------------------- polynomials
 def poly_from_json(terms, nvars: int) -> Poly:
+    """A polynomial from its JSON form ``[[exponents, "p/q"], ...]`` (exact coefficients, like terms summed).
+
+    Parameters
+    ----------
+    terms : list
+        Pairs of an exponent list and a rational written as a string.
+    nvars : int
+        Number of variables every exponent list must have.
+
+    Returns
+    -------
+    dict
+        Exponent tuple -> nonzero :class:`fractions.Fraction`.
+    """
     out: Poly = {}
     for exps, c in terms:
         exps = tuple(int(e) for e in exps)
@@ -48,6 +62,7 @@ def poly_from_json(terms, nvars: int) -> Poly:
 
 
 def poly_to_json(p: Poly) -> list:
+    """The JSON form of a polynomial, monomials sorted (the inverse of :func:`poly_from_json`)."""
     return [[list(m), str(c)] for m, c in sorted(p.items())]
 
 
@@ -142,6 +157,18 @@ def _check_gram(name: str, target: Poly, gram: dict, nvars: int) -> dict:
 
 # ------------------------------------------------------------------------------------------- the check
 def load(name_or_path) -> dict:
+    """A stored certificate: a bare name is looked up in ``proofs/certificates/``, anything else is a path.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        ``"tier1_..."`` (no suffix) or a JSON file.
+
+    Returns
+    -------
+    dict
+        The certificate as stored, not yet checked (:func:`check_certificate` checks it).
+    """
     p = Path(name_or_path)
     if not p.suffix:
         p = CERT_DIR / f"{name_or_path}.json"

@@ -115,6 +115,7 @@ class Certificate:
         return self.expected is None or self.verdict == self.expected
 
     def to_dict(self) -> dict:
+        """The certificate as a JSON-ready dict (verdict as its value string)."""
         return {
             "obligation_id": self.obligation_id,
             "statement": self.statement,
@@ -161,6 +162,32 @@ class Obligation:
         expected: Verdict | None = Verdict.PROVED,
         uses_drake: bool = False,
     ) -> "Obligation":
+        """An obligation whose check runs ``decide`` and wraps its ``(verdict, evidence, witness)`` in a
+        :class:`Certificate`; an exception in ``decide`` gives OPEN with the error, never PROVED.
+
+        Parameters
+        ----------
+        id : str
+            The obligation's identifier.
+        statement : str
+            The claim, in words.
+        assumptions : sequence of str
+            What the claim assumes.
+        parameter_range : str
+            The parameters it covers (copied into the evidence).
+        method : str
+            How it is decided.
+        decide : callable
+            ``() -> (Verdict, evidence dict, witness)``.
+        expected : Verdict or None, optional
+            The verdict the claim should get (REFUTED for a claim known to be false).
+        uses_drake : bool, optional
+            Whether deciding it needs Drake.
+
+        Returns
+        -------
+        Obligation
+        """
         assumptions = tuple(assumptions)
 
         def check() -> Certificate:

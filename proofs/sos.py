@@ -213,6 +213,7 @@ def search_certificate(system: str, params, *, tau_range, kp=KP_DEFAULT, kd=KD_D
 
 
 def main(argv=None) -> int:
+    """Regenerate the stored SOS certificates with Drake (``python -m proofs.sos``); returns the exit status."""
     from tfs.files import atomic_write
     from tfs.params import PAPER, TFSParams
 

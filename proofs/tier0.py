@@ -55,12 +55,14 @@ class ExactParams:
     n_primitives: int
 
     def as_strings(self) -> dict:
+        """The parameters as exact rational strings (``n_primitives`` an int), for evidence records."""
         return {k_: str(getattr(self, k_)) for k_ in ("gamma", "eps", "beta", "mu", "tau_min", "tau_max")} | {
             "n_primitives": self.n_primitives
         }
 
 
 def exact_params(params: TFSParams) -> ExactParams:
+    """``params`` with every float replaced by the rational it exactly is (:func:`exact_param`)."""
     return ExactParams(
         gamma=exact_param(params.gamma), eps=exact_param(params.eps), beta=exact_param(params.beta),
         mu=exact_param(params.mu), tau_min=exact_param(params.tau_min), tau_max=exact_param(params.tau_max),
