@@ -155,6 +155,13 @@ SERVO_GAINS = ServoGains(kp_per_s2=3600.0, kd_per_s=120.0)
 420 Hz period). With Kp = 400 the demo's 80 N push deflects the elbow by 33 deg; with 3600, by 10 deg, and every
 torque stays within the URDF's effort limits (peak 0.30 of the limit)."""
 
+SCREENING_GAINS = ServoGains(kp_per_s2=400.0, kd_per_s=40.0)
+"""PD gains of the fit's float stability screening (:func:`tfs.stability.weights_locally_stable`, which the
+default fit runs; changing them changes the fitted models) and of the stored tier-1 SOS certificates (searched for
+these gains; other gains need new certificates). The gains that run and that ``tfs verify`` decides per piece are
+:data:`SERVO_GAINS`."""
+
+
 CONTROL_RATE_HZ = 420.0
 """The control rate of the humanoid's computed-torque loop [Hz] (the paper's, §3.2): the plan is sampled and the
 torque held once per period of 1 / 420 s. The robot loop, the command line, the demo and the proofs read it here."""

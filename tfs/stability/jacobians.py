@@ -21,14 +21,11 @@ import numpy as np
 
 from ..codegen import compiled_functions
 from ..dynamics import dof_function, robot_function
-from ..params import PAPER, ServoGains, TFSParams
+from ..params import PAPER, SCREENING_GAINS, TFSParams
 
 __all__ = ["SCREENING_GAINS", "RE_TOL", "jacobian_functions", "jacobian_evaluators", "equilibria",
            "mixture_jacobians", "weights_locally_stable"]
 
-SCREENING_GAINS = ServoGains(kp_per_s2=400.0, kd_per_s=40.0)
-"""PD gains of the fit's float screening (:func:`weights_locally_stable`) and of the stored tier-1 certificates
-(the certificates were searched for them; other gains would need new ones)."""
 
 RE_TOL = 1e-9
 """An eigenvalue's real part counts as > 0 above this, relative to the spectral radius (at least 1)."""
