@@ -336,6 +336,34 @@ def test_ill_conditioned_chains_are_refitted_without_losing_accuracy(shared_data
     ref = reference_chain(chain, theta0=model.start[d], v0=model.start_velocity[d], t_s=fast.time_s)
     assert np.max(np.abs(fast.theta[:, d] - ref)) <= RATE_CONSISTENCY_RAD
 
+@pytest.mark.parametrize("name, bound", [
+    ("Incorrect Segmented Movements/Vicon/Angles/m10_s05_e04_angles_inc.txt.gz", 0.0025),
+    ("Segmented Movements/Vicon/Angles/m10_s02_e09_angles.txt.gz", 0.0025),
+    ("Incorrect Segmented Movements/Vicon/Angles/m10_s01_e10_angles_inc.txt.gz", 0.0125),
+])
+def test_a_conditioned_try_is_kept_only_if_it_is_accurate(shared_data, name, bound):
+    """Right elbows whose short-piece chains amplify a perturbation above the bound: the refit with longer
+    pieces conditioned them but missed the recording by 1.1-1.9 % of the range (against 0.05-0.24 % for the
+    first try), and was kept for meeting the bound alone. Now a try that meets the bound is kept only within
+    twice the best try's error (or the refinement tolerance); else the fallback keeps the try whose converged
+    replay is closest to the recording. m10_s01_e10's elbow (1.3 deg of range) has no try both accurate and
+    conditioned: 1.91 % before, about 1.07 % now."""
+    from tfs.datasets import load_ui_prmd
+    from tfs.driver import ChainPiece, reference_chain
+
+    rec = load_ui_prmd(shared_data / "ui-prmd" / name)
+    model = fit_model(rec, force=True)
+    d = rec.joint_names.index("right_elbow_flexion")
+    chain = [ChainPiece(p.t_start_s, p.goal, p.weights, p.params) for s in model.segments for p in s.pieces[d]]
+    t = np.arange(rec.n_samples) / model.rate_hz
+    ref = reference_chain(chain, theta0=model.start[d], v0=model.start_velocity[d], t_s=t)
+    q = rec.angles_rad[:, d]
+    assert np.sqrt(np.mean((ref - q) ** 2)) / np.ptp(q) < bound
+    fast = replay(model, rate_hz=420.0)
+    ref = reference_chain(chain, theta0=model.start[d], v0=model.start_velocity[d], t_s=fast.time_s)
+    assert np.max(np.abs(fast.theta[:, d] - ref)) <= RATE_CONSISTENCY_RAD
+
+
 @pytest.mark.parametrize("sigma_deg", [1.0, 2.0])
 def test_noisy_recording_fits_within_its_noise(drinking, sigma_deg):
     """The bundled trial with Gaussian sensor noise (seeded): the model is within the noise of the clean movement

@@ -9,8 +9,13 @@
 * **conditioning** (:func:`tfs.model.chain_gain`): while a DOF's chain amplifies a perturbation of its state by
   more than ``perturbation_gain_max``, the DOF is refitted: with rows that pull every piece's exit-velocity
   sensitivities towards 0 (``sensitivity_weight``, then 3x), then with the weights bounded tighter
-  (:data:`BOUNDED_WEIGHT_L1`), then with twice the shortest split, and so on; when no try meets the bound, the
-  try whose replay is expected closest to the recording is kept.
+  (:data:`BOUNDED_WEIGHT_L1`), then with twice the shortest split, and so on. A try that meets the bound is kept
+  only if it is accurate too (within the refinement tolerance, or twice the best try's error): longer pieces
+  condition a chain but can miss the recording by 10x the tolerance (UI-PRMD m10 elbows: 1.1-1.9 % of the range
+  where the first try had 0.05-0.24 %). When no try is both, the :data:`MEASURED_FALLBACK_TRIES` tries whose
+  replay is expected closest to the recording (fit error + gain x :data:`REPLAY_ERROR_PER_GAIN_RAD`) are replayed
+  converged (cvodes), and the one whose converged RMSE plus largest distance of its plan from the converged
+  solution is the least is kept.
 * **the stability safeguard** of ``proved_pieces``: the tries screen their pieces in floats; should a kept piece
   fail the exact check, the DOF is fitted again with every try decided exactly.
 """
@@ -22,6 +27,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..driver import ChainPiece, reference_chain
 from ..params import TFSParams
 from ..stability import pieces as safeguard
 from ..stepper import DEFAULT_TOLERANCE_RAD
@@ -31,7 +37,7 @@ from .fit_piece import FittedPiece, fit_piece
 from .settings import FitSettings
 
 __all__ = ["DofFit", "fit_dof", "fit_dof_tries", "fit_dof_once", "pieces_proved", "BOUNDED_WEIGHT_L1",
-           "SAFE_WEIGHT_L1", "REPLAY_ERROR_PER_GAIN_RAD"]
+           "SAFE_WEIGHT_L1", "REPLAY_ERROR_PER_GAIN_RAD", "MEASURED_FALLBACK_TRIES"]
 
 REPLAY_ERROR_PER_GAIN_RAD = 3.0 * DEFAULT_TOLERANCE_RAD
 """The stepper's global error in a replay per unit of chain gain [rad]: about 3x its local tolerance (measured
@@ -39,6 +45,10 @@ against cvodes on the paper's movement, tfs.stepper). The gain multiplies it int
 
 BOUNDED_WEIGHT_L1 = (16.0, 8.0)
 """sum |w| bounds of the refits tried after the sensitivity rows, before longer pieces (module docstring)."""
+
+MEASURED_FALLBACK_TRIES = 4
+"""How many of the tries the gain's estimate ranks best the fallback replays converged (module docstring): a bound
+on its cost (one cvodes run per try), not tuned."""
 
 SAFE_WEIGHT_L1 = 2.0
 """sum |w| of the last-resort refit of a DOF whose chain no other try conditions (module docstring)."""
@@ -149,13 +159,15 @@ def fit_dof_tries(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSet
                            noise_rad=noise_rad, memo=memo, exact=exact)
         gain = 1.0 if len(fit.pieces) <= 1 else chain_gain(fit.pieces, float(q[0]), v_start, rate_hz, rom, memo=memo)
         rmse = float(np.sqrt(np.mean((fit.plan - q) ** 2)))
-        if gain <= settings.perturbation_gain_max and (s is settings or rmse <= _enough(tried, floor)):
-            return fit
         tried.append(_Try(gain=gain, rmse=rmse, fit=fit))
+        # a try that meets the bound is kept only if it is accurate: within the refinement tolerance, or twice the
+        # best try so far (longer pieces condition a chain but can miss the recording by 10x the tolerance)
+        if gain <= settings.perturbation_gain_max and rmse <= _enough(tried, floor):
+            return fit
     # no try met the bound within the accuracy of the others: among the tries accurate enough (within the
     # refinement tolerance, or twice the best one that does not run away; the last resort's bounded weights
     # condition every chain, but may fit far worse), the most accurate one that meets the bound; else the try whose
-    # replay is expected closest to the recording: its fit error plus the stepper's error amplified by its gain
+    # replay is closest to the recording, measured (below)
     finite = [t for t in tried if math.isfinite(t.gain)]
     if not finite:
         return min(tried, key=lambda t: t.rmse).fit
@@ -164,7 +176,27 @@ def fit_dof_tries(q, qd, cuts, rate_hz: float, base: TFSParams, settings: FitSet
     meeting = [t for t in near if t.gain <= settings.perturbation_gain_max]
     if meeting:
         return min(meeting, key=lambda t: t.rmse).fit
-    return min(finite, key=lambda t: t.rmse + t.gain * REPLAY_ERROR_PER_GAIN_RAD).fit
+    # the gain's estimate of the stepper's error can be 10x off on a chain of tiny-eps pieces (a DOF of 1 deg
+    # range): the few tries it ranks best are replayed converged, and the one closest to the recording is kept
+    ranked = sorted(finite, key=lambda t: t.rmse + t.gain * REPLAY_ERROR_PER_GAIN_RAD)[:MEASURED_FALLBACK_TRIES]
+    if len(ranked) == 1:
+        return ranked[0].fit
+    return min(ranked, key=lambda t: _replay_error(t.fit, q, v_start, rate_hz)).fit
+
+
+def _replay_error(fit: DofFit, q, v_start: float, rate_hz: float) -> float:
+    """The expected replay error of a DOF's fit [rad]: the RMSE of its converged solution (CasADi cvodes,
+    :func:`tfs.driver.reference_chain`) against the recording, plus the largest distance of the fit's plan (the
+    stepper's solution) from it."""
+    chain = [ChainPiece(t_start_s=p.k0 / rate_hz, goal=p.goal, weights=p.weights, params=p.params) for p in fit.pieces]
+    try:
+        ref = reference_chain(chain, theta0=float(q[0]), v0=float(v_start), t_s=np.arange(q.size) / rate_hz,
+                              rtol=1e-9, atol=1e-11)
+    except (RuntimeError, ValueError, FloatingPointError):  # cvodes fails on a chain that runs away
+        return math.inf
+    if not np.all(np.isfinite(ref)):
+        return math.inf
+    return float(np.sqrt(np.mean((ref - q) ** 2))) + float(np.max(np.abs(fit.plan - ref)))
 
 
 def _enough(tried, floor: float) -> float:
