@@ -5,9 +5,15 @@ For every ``--every``-th arm recording of the set (:func:`tfs.datasets.arm_recor
 the tier-1 certificates it reads included). Count the verdicts per case over every piece. Then simulation
 agreement (CasADi cvodes, rtol 1e-10, :func:`tfs.stepper.reference_rollout`, an integrator independent of the
 stepper): every PROVED piece held at 5 angles of its hold interval (evenly spaced, ends included) for 60 s from a
-kick of 1e-3 x its scale off the held equilibrium must settle; every REFUTED piece held at its witness angle must
-not. Settles: the error to the held equilibrium over the last 6 s is below half its largest value over the run, and
-below 1e-2 x the piece's scale sqrt(eps / eps_rel). ``--model`` adds model files fitted elsewhere (e.g. by an
+kick of 1e-3 x its scale off the held equilibrium must settle. Settles: the error to the held equilibrium over the
+last 6 s is below half its largest value over the run, and below 1e-2 x the piece's scale sqrt(eps / eps_rel).
+
+Every REFUTED piece held at its witness angle must leave the equilibrium: started 1e-6 x its scale off it, the error
+must grow to 10 x the kick within the 60 s and not end below the kick. (The refutation is local, an unstable
+linearisation; the nonlinear system may then stay near the equilibrium on a bounded oscillation (the gain
+gamma + x^2/(G^2 + eps) grows away from x = 0), which a "does not settle" test from a kick already of that
+oscillation's size mistakes for settling.) A witness whose growth rate Re lambda gives less than a factor 10 in
+60 s is counted apart ("refuted_growth_too_slow"), not as agreement or disagreement; the smallest rate is reported. ``--model`` adds model files fitted elsewhere (e.g. by an
 older fit: reports/demo/model.json has refuted pieces).
 
 Usage::
@@ -33,6 +39,8 @@ HOLD_ANGLES = 5
 HOLD_S = 60.0
 KICK_REL = 1e-3
 EPS_REL = 0.005
+KICK_REFUTED_REL = 1e-6
+GROWTH_FACTOR = 10.0
 
 
 def _settles(params, G, w, hold_piece_rad) -> bool:
@@ -51,6 +59,26 @@ def _settles(params, G, w, hold_piece_rad) -> bool:
         return False
     last = err[t >= HOLD_S - 6.0]
     return bool(last.max() < 0.5 * err.max() and last.max() < 1e-2 * scale)
+
+
+def _leaves_equilibrium(params, G, w, hold_piece_rad) -> bool:
+    """Held at the witness, from KICK_REFUTED_REL x the scale off the equilibrium: the error grows to
+    GROWTH_FACTOR x the kick within HOLD_S and does not end below the kick (the module docstring)."""
+    from tfs.stepper import reference_rollout
+
+    scale = float(np.sqrt(params.eps / EPS_REL))
+    c = (params.beta * G + params.mu * hold_piece_rad) / (params.beta + params.mu * float(np.sum(w)))
+    t = np.linspace(0.0, HOLD_S, 2001)
+    kick = KICK_REFUTED_REL * scale
+    try:
+        r = reference_rollout(params, G=G, w=w, t_s=t, x0=np.full(w.size, c + kick), theta_R=hold_piece_rad)
+    except RuntimeError:
+        return True  # the solver fails: it does not stay at the equilibrium
+    err = np.abs(r["theta"] - float(np.sum(w)) * c)
+    if not np.all(np.isfinite(err)):
+        return True
+    e0 = max(float(err[0]), 1e-300)
+    return bool(err.max() >= GROWTH_FACTOR * e0 and err[-1] >= e0)
 
 
 def _model_report(model, *, agreement: bool) -> dict:
@@ -72,6 +100,7 @@ def _model_report(model, *, agreement: bool) -> dict:
         else:
             counts[("lemma", c.verdict.value)] += 1
     agree = collections.Counter()
+    growth_rates = []
     if agreement:
         for k, name, j, sys_ in model_piece_systems(model):
             blocked = by_piece[f"piece[segment {k}, {name}, {j}]"]["blocked"]
@@ -82,9 +111,16 @@ def _model_report(model, *, agreement: bool) -> dict:
                 agree["proved_settle" if ok else "proved_DISAGREE"] += 1
             elif blocked.verdict.value == "REFUTED":
                 h = blocked.witness["hold_rad"] - sys_.theta_switch_rad
-                ok = not _settles(params, sys_.G, sys_.weights, float(h))
-                agree["refuted_witness_does_not_settle" if ok else "refuted_DISAGREE"] += 1
-    return {"verify_s": verify_s, "counts": counts, "agreement": agree}
+                rate = float(blocked.witness["max_re_lambda_float"])
+                growth_rates.append(rate)
+                if rate * HOLD_S < np.log(GROWTH_FACTOR):
+                    agree["refuted_growth_too_slow"] += 1
+                    continue
+                ok = _leaves_equilibrium(params, sys_.G, sys_.weights, float(h))
+                agree["refuted_witness_leaves_equilibrium" if ok else "refuted_DISAGREE"] += 1
+                if not _settles(params, sys_.G, sys_.weights, float(h)):
+                    agree["refuted_witness_does_not_settle_old_test"] += 1
+    return {"verify_s": verify_s, "counts": counts, "agreement": agree, "growth_rates": growth_rates}
 
 
 def main(argv=None) -> int:
@@ -103,6 +139,7 @@ def main(argv=None) -> int:
     files = arm_recording_files(args.data)[:: args.every]
     totals = collections.Counter()
     agree = collections.Counter()
+    rates = []
     times, fit_s, failures = {}, 0.0, {}
     jobs = [("fit", f) for f in files] + [("file", m) for m in args.model]
     with tempfile.TemporaryDirectory() as tmp:
@@ -123,6 +160,7 @@ def main(argv=None) -> int:
             rep = _model_report(model, agreement=i % max(1, args.agreement_every) == 0 or kind == "file")
             totals.update(rep["counts"])
             agree.update(rep["agreement"])
+            rates += rep["growth_rates"]
             times[path.name] = round(rep["verify_s"], 3)
             print(f"[{i + 1}/{len(jobs)}] {path.name}: verify {rep['verify_s']:.2f} s", file=sys.stderr)
     cases = sorted({c for c, _ in totals})
@@ -132,6 +170,8 @@ def main(argv=None) -> int:
                               for c in cases},
         "numerically_supported": sum(n for (c, v), n in totals.items() if v == "NUMERICALLY_SUPPORTED"),
         "simulation_agreement": dict(agree),
+        "refuted_growth_rate_per_s": {"min": min(rates, default=None),
+                                      "median": float(np.median(rates)) if rates else None},
         "verify_s_per_model": {"max": max(times.values(), default=0.0),
                                "median": float(np.median(list(times.values()))) if times else 0.0,
                                "total": round(sum(times.values()), 2)},

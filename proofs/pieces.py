@@ -10,8 +10,13 @@ an eigenvalue with Re > 0 instability):
 * **blocked**: theta_R held at any angle of the DOF's hold interval (:func:`hold_interval`). The Jacobian of the
   graph there is A(alpha) (:mod:`tfs.stability.exact`; :func:`structure_obligation` checks it on the tape, in
   every parameter and the hold): PROVED by the hold-free Lyapunov certificate (every hold at once), REFUTED by
-  a hold of the interval whose characteristic polynomial has a root with Re > 0 (Routh's count, exact), OPEN
-  otherwise, with the reason.
+  a hold of the interval whose characteristic polynomial has a root with Re > 0 (Routh's count, exact), else
+  PROVED over the interval's alpha range [alpha_lo, alpha_hi] by sub-intervals, each with a common Lyapunov
+  matrix checked exactly at its two ends (A(alpha) is affine in alpha, so that proves every alpha between:
+  :func:`tfs.stability.exact.check_interval_lyapunov`), swept from alpha_lo (:func:`interval_cover`, at most
+  :data:`tfs.stability.pieces.INTERVAL_MAX_LEAVES` exact checks); an alpha where the float spectrum is
+  unstable gives a hold to refute exactly. OPEN otherwise, with the reason. :func:`recheck_blocked` re-checks a
+  blocked certificate's evidence from scratch.
 * **servo**: theta_R = q, q'' = Kp (theta - q) - Kd q' (a PD-servoed joint, no model); Routh's count on the
   exact characteristic polynomial at the equilibrium x_i = G.
 * **computed torque**: theta_R = theta + e, e'' = -Kd e' - Kp e (the robot's tracking error with an exact
@@ -34,8 +39,9 @@ import sympy as sp
 from tfs.params import SERVO_GAINS, ServoGains
 from tfs.stability import exact as X
 from tfs.stability.jacobians import jacobian_functions
-from tfs.stability.pieces import (PieceSystem, blocked_matrix, computed_torque_rhp_counts,
-                                  fit_piece_candidate, fit_piece_proved, hold_free_certificate, servo_decision)
+from tfs.stability.pieces import (INTERVAL_MAX_LEAVES, PieceSystem, blocked_matrix,
+                                  check_interval_cover, computed_torque_rhp_counts, fit_piece_candidate,
+                                  fit_piece_proved, hold_free_certificate, interval_cover, servo_decision)
 
 from .obligations import Certificate, Obligation, Verdict, lemma_obligation, tool_versions
 from .step import ros2_a_stable
@@ -43,7 +49,7 @@ from .tape import replay
 
 __all__ = ["PieceSystem", "hold_interval", "model_piece_systems", "decide_blocked", "decide_servo",
            "decide_computed_torque", "piece_certificates", "verify_model_pieces", "fit_piece_proved", "fit_piece_candidate",
-           "structure_obligation", "HOLD_MARGIN_REL", "HOLD_MARGIN_RAD", "CASES"]
+           "structure_obligation", "recheck_blocked", "HOLD_MARGIN_REL", "HOLD_MARGIN_RAD", "CASES"]
 
 HOLD_MARGIN_REL = 0.1
 """The hold interval of a DOF is the range its plan covers, widened by this fraction of it on each side (the fit
@@ -184,19 +190,78 @@ def decide_blocked(sys: PieceSystem):
     for k in order[:4]:
         if re[k] <= 0:
             break
-        h = _hold_for_alpha(sys, float(alphas[k]), float(h_lo), float(h_hi))
-        if h is None:
-            continue
-        alpha = _alpha_of_hold(sys, X.exact(h))
-        n_rhp = X.routh_rhp_count(X.blocked_charpoly(alpha, sys.weights, sys.tau, sys.beta, sys.mu))
-        if n_rhp:
-            hold = float(X.exact(sys.theta_switch_rad) + X.exact(h))
-            return Verdict.REFUTED, {**ev, "rhp_roots": n_rhp}, {
-                "hold_rad": hold, "hold_piece_coordinates_rad": h, "alpha": float(alpha), "rhp_roots_exact": n_rhp,
-                "max_re_lambda_float": float(re[k])}
-    return Verdict.OPEN, {**ev, "reason": ("no hold-free Lyapunov certificate found, and no hold of the interval "
-                                          f"with an unstable linearisation among {alphas.size} scanned"),
-                          "max_re_lambda_scanned": float(re.max())}, None
+        refuted = _refute_at(sys, float(alphas[k]), float(re[k]), h_lo, h_hi, ev)
+        if refuted is not None:
+            return refuted
+    # decide the alpha range itself: sub-intervals, each with a common Lyapunov matrix checked exactly
+    cover = interval_cover(sys, a_lo, a_hi)
+    ev["interval_checks"] = cover.checks
+    if cover.complete:
+        return Verdict.PROVED, {
+            **ev, "certificate": ("common quadratic Lyapunov matrix per alpha sub-interval: A(alpha) is affine in "
+                                  "alpha, P > 0 and -(A^T P + P A) > 0 checked exactly at both ends of each"),
+            "subintervals": [[str(lo), str(hi), c] for lo, hi, c in cover.proved],
+            "subintervals_float": [[float(lo), float(hi)] for lo, hi, _ in cover.proved]}, None
+    if cover.unstable_alpha is not None:
+        refuted = _refute_at(sys, cover.unstable_alpha, _max_re(cover.unstable_alpha, sys), h_lo, h_hi, ev)
+        if refuted is not None:
+            return refuted
+    return Verdict.OPEN, {**ev, "reason": (
+        "no hold-free Lyapunov certificate, no hold of the interval with an exactly unstable linearisation among "
+        f"{alphas.size} scanned, and the sweep of exactly checked Lyapunov matrices stopped at alpha = "
+        f"{float(cover.stuck_at):.6g} of [{float(a_lo):.6g}, {float(a_hi):.6g}] after {cover.checks} checks "
+        f"(at most {INTERVAL_MAX_LEAVES})"
+        + (f"; float spectrum unstable at alpha = {cover.unstable_alpha:.6g}, not confirmed exactly"
+           if cover.unstable_alpha is not None else "") + ")"),
+        "max_re_lambda_scanned": float(re.max()),
+        "subintervals_proved_float": [[float(lo), float(hi)] for lo, hi, _ in cover.proved]}, None
+
+
+def _refute_at(sys: PieceSystem, alpha_f: float, re_f: float, h_lo, h_hi, ev: dict):
+    """REFUTED with an exact witness: the hold of [h_lo, h_hi] at ``alpha_f`` (float), its exact alpha, and
+    Routh's count > 0 there; None when no such hold or the exact count is 0 or undecided."""
+    h = _hold_for_alpha(sys, alpha_f, float(h_lo), float(h_hi))
+    if h is None:
+        return None
+    alpha = _alpha_of_hold(sys, X.exact(h))
+    n_rhp = X.routh_rhp_count(X.blocked_charpoly(alpha, sys.weights, sys.tau, sys.beta, sys.mu))
+    if not n_rhp:
+        return None
+    hold = float(X.exact(sys.theta_switch_rad) + X.exact(h))
+    return Verdict.REFUTED, {**ev, "rhp_roots": n_rhp}, {
+        "hold_rad": hold, "hold_piece_coordinates_rad": h, "alpha": float(alpha), "rhp_roots_exact": n_rhp,
+        "max_re_lambda_float": re_f}
+
+
+def _max_re(alpha: float, sys: PieceSystem) -> float:
+    return float(np.linalg.eigvals(blocked_matrix(alpha, sys)).real.max())
+
+
+def recheck_blocked(sys: PieceSystem, verdict, evidence: dict, witness: dict | None) -> Verdict:
+    """Re-check a blocked verdict and its evidence/witness from scratch, trusting nothing but ``sys``: a PROVED by
+    sub-intervals stays PROVED only when they cover this system's exact alpha range and each is proved again
+    exactly; a hold-free PROVED only when the certificate's exact check holds again; a REFUTED only when its
+    witness hold lies in the interval and Routh counts a root with Re > 0 there. Anything else is OPEN."""
+    verdict = Verdict(verdict)
+    try:
+        a_lo, a_hi, (h_lo, h_hi) = _alpha_range(sys)
+        if verdict is Verdict.PROVED and "subintervals" in evidence:
+            ok, _ = check_interval_cover(sys, a_lo, a_hi, evidence["subintervals"])
+            return Verdict.PROVED if ok else Verdict.OPEN
+        if verdict is Verdict.PROVED and "u" in evidence:
+            Q = X.hold_free_Q(evidence["u"], sys.weights, sys.tau, sys.beta, sys.mu)
+            ok, _ = X.check_hold_free(Q, sys.weights, sys.tau, sys.beta, sys.mu)
+            return Verdict.PROVED if ok else Verdict.OPEN
+        if verdict is Verdict.REFUTED and witness:
+            h = X.exact(witness["hold_piece_coordinates_rad"])
+            if not h_lo <= h <= h_hi:
+                return Verdict.OPEN
+            alpha = _alpha_of_hold(sys, h)
+            n_rhp = X.routh_rhp_count(X.blocked_charpoly(alpha, sys.weights, sys.tau, sys.beta, sys.mu))
+            return Verdict.REFUTED if n_rhp else Verdict.OPEN
+    except (KeyError, TypeError, ValueError, ZeroDivisionError, ArithmeticError):
+        return Verdict.OPEN
+    return Verdict.OPEN
 
 
 def decide_servo(sys: PieceSystem, gains: ServoGains = SERVO_GAINS):

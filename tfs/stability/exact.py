@@ -26,6 +26,13 @@ V' = 0 forces v = 0 and then x = 0 (K is invertible): A(alpha) is Hurwitz for ev
 angle. Q T K symmetric fixes Q's off-diagonal from u = Q T 1: ``Q_ij = mu (w_i u_j - u_i w_j) / (beta (tau_j -
 tau_i))``, ``Q_ii = (u_i - sum_{j != i} Q_ij tau_j) / tau_i``; u = w gives Q = diag(w / tau), the certificate of
 positive weights. u is searched in floats (:func:`tfs.stability.search.search_hold_free_u`); the check is exact.
+
+The interval certificate. A(alpha) = A0 + alpha A1 is affine in alpha (A0 = [[0, I], [0, 0]],
+A1 = [[0, 0], [-T K, -T]]), so for one symmetric P the matrix ``M(alpha) = -(A(alpha)^T P + P A(alpha)) =
+M0 + alpha M1`` is affine too: P > 0, M(a) > 0 and M(b) > 0 give M(alpha) > 0 for every alpha of [a, b] (a convex
+combination of positive definite matrices), so ``V = z^T P z`` decreases strictly along every A(alpha) of the
+interval and each is Hurwitz (:func:`check_interval_lyapunov`). P is proposed in floats
+(:func:`tfs.stability.search.propose_interval_P`) and taken as the exact dyadic rationals it is; the check is exact.
 """
 
 from __future__ import annotations
@@ -51,7 +58,7 @@ except ImportError:  # pragma: no cover - gmpy2 is a dependency, Fraction is the
 
 __all__ = ["exact", "blocked_charpoly", "servo_charpoly", "routh_rhp_count", "hold_free_Q", "check_hold_free",
            "search_hold_free_u", "positive_definite", "ldl_pivots", "NotPositiveDefinite", "servo_matrix_float",
-           "servo_lyapunov_hurwitz"]
+           "servo_lyapunov_hurwitz", "blocked_lyapunov_parts", "check_interval_lyapunov"]
 
 
 class NotPositiveDefinite(ValueError):
@@ -255,16 +262,19 @@ def _grid_positive_definite(M: list, bits: int) -> bool:
     return _bareiss_positive_definite([[Mi[i][j] - (rho if i == j else 0) for j in range(n)] for i in range(n)])
 
 
-def positive_definite(M: list) -> tuple[bool, str]:
+def positive_definite(M: list, *, ldl_fallback: bool = True) -> tuple[bool, str]:
     """(True, '') when the symmetric rational matrix M is positive definite, else (False, why); exact.
 
     First through its rounding to an integer grid and an exact bound on the rounding (fast); when that margin is too
-    small, by exact LDL^T in rationals."""
+    small, by exact LDL^T in rationals (skipped with ``ldl_fallback=False``: then False may also mean 'margin too
+    small for the grid'; True is exact either way)."""
     n = len(M)
     if any(M[i][j] != M[j][i] for i in range(n) for j in range(i)):
         return False, "not symmetric"
-    if _grid_positive_definite(M, 64) or _grid_positive_definite(M, 160):
+    if _grid_positive_definite(M, 32) or _grid_positive_definite(M, 64) or _grid_positive_definite(M, 160):
         return True, ""
+    if not ldl_fallback:
+        return False, "no grid margin (exact LDL^T not tried)"
     try:
         ldl_pivots(M)
     except NotPositiveDefinite as exc:
@@ -361,3 +371,53 @@ def servo_lyapunov_hurwitz(alpha, w, tau, beta, mu, kp, kd) -> bool:
         PJ[i][2 * n + 1] = Pi[2 * n] - kd * Pi[2 * n + 1]
     M = [[-(PJ[i][j] + PJ[j][i]) for j in range(m)] for i in range(m)]
     return positive_definite(P)[0] and positive_definite(M)[0]
+
+
+def blocked_lyapunov_parts(P: list, w, tau, beta, mu) -> tuple[list, list]:
+    """(M0, M1) with ``-(A(alpha)^T P + P A(alpha)) = M0 + alpha M1`` for the blocked Jacobian (module docstring),
+    exact; P a symmetric 2N x 2N matrix of rationals (state order x, v)."""
+    w, tau = [exact(x) for x in w], [exact(t) for t in tau]
+    beta, mu = exact(beta), exact(mu)
+    n = len(w)
+    m = 2 * n
+    X0 = [[_rational(0)] * m for _ in range(m)]  # P A0
+    X1 = [[_rational(0)] * m for _ in range(m)]  # P A1
+    for i in range(m):
+        Pi = P[i]
+        r = sum((Pi[n + k] * tau[k] for k in range(n)), _rational(0))  # sum_k P_i,(n+k) tau_k
+        for l in range(n):
+            X0[i][n + l] = Pi[l]
+            X1[i][l] = -(beta * tau[l] * Pi[n + l] + mu * w[l] * r)
+            X1[i][n + l] = -tau[l] * Pi[n + l]
+    M0 = [[-(X0[i][j] + X0[j][i]) for j in range(m)] for i in range(m)]
+    M1 = [[-(X1[i][j] + X1[j][i]) for j in range(m)] for i in range(m)]
+    return M0, M1
+
+
+def check_interval_lyapunov(P: list, a_lo, a_hi, w, tau, beta, mu, *, ldl_fallback: bool = True,
+                            a_lo_hurwitz: bool = False) -> tuple[bool, dict]:
+    """Check exactly that P proves A(alpha) Hurwitz for every alpha of [a_lo, a_hi] (module docstring: P symmetric,
+    P > 0, M0 + a_lo M1 > 0 and M0 + a_hi M1 > 0). Returns (ok, evidence); evidence names the failed condition.
+    ``ldl_fallback`` is passed to :func:`positive_definite` (False: faster, and may reject a valid P).
+    ``a_lo_hurwitz``: the caller has already proved A(a_lo) Hurwitz exactly (e.g. a_lo lies in a sub-interval
+    proved before); then P > 0 is not checked, it follows (Lyapunov's theorem: A Hurwitz and A^T P + P A < 0
+    give P = int_0^inf e^(A^T t) M e^(A t) dt > 0)."""
+    a_lo, a_hi = exact(a_lo), exact(a_hi)
+    m = len(P)
+    if m != 2 * len(w) or any(len(row) != m for row in P):
+        return False, {"failed": "P has the wrong shape"}
+    if not 0 < a_lo <= a_hi:
+        return False, {"failed": "the interval is not 0 < a_lo <= a_hi"}
+    P = [[exact(v) for v in row] for row in P]
+    if any(P[i][j] != P[j][i] for i in range(m) for j in range(i)):
+        return False, {"failed": "P is not symmetric"}
+    ok, why = (True, "") if a_lo_hurwitz else positive_definite(P, ldl_fallback=ldl_fallback)
+    if not ok:
+        return False, {"failed": f"P is not positive definite ({why})"}
+    M0, M1 = blocked_lyapunov_parts(P, w, tau, beta, mu)
+    for name, a in (("a_lo", a_lo), ("a_hi", a_hi)):
+        ok, why = positive_definite([[M0[i][j] + a * M1[i][j] for j in range(m)] for i in range(m)],
+                                    ldl_fallback=ldl_fallback)
+        if not ok:
+            return False, {"failed": f"-(A^T P + P A) is not positive definite at {name} ({why})"}
+    return True, {"conditions": "P > 0, -(A(a)^T P + P A(a)) > 0 at both ends (exact), affine in alpha between"}

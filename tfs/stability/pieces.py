@@ -7,6 +7,10 @@ linearisation at its equilibrium (Lyapunov's indirect method):
 
 * **blocked**: theta_R held at any angle. The Jacobian there is A(alpha) (:mod:`tfs.stability.exact`); the
   hold-free Lyapunov certificate (:func:`hold_free_certificate`) proves every hold at once.
+  Where it is not found, :func:`interval_cover` decides the hold interval's alpha range itself: A(alpha) is affine
+  in alpha, so one Lyapunov matrix checked exactly at both ends of a sub-interval proves all of it
+  (:func:`tfs.stability.exact.check_interval_lyapunov`); the range is swept by such sub-intervals, chosen in
+  floats and each checked exactly.
 * **servo**: theta_R = q, :math:`\\ddot q = K_p (\\theta - q) - K_d \\dot q`; an exactly checked Lyapunov matrix,
   else Routh's count on the exact characteristic polynomial at the equilibrium x_i = G
   (:func:`servo_decision`).
@@ -26,11 +30,12 @@ import numpy as np
 
 from ..params import SERVO_GAINS, ServoGains
 from . import exact as X
-from .search import search_hold_free_u
+from .search import interval_extent, propose_interval_P, search_hold_free_u
 
 __all__ = ["PieceSystem", "HoldFreeCheck", "ServoDecision", "alpha_at_goal", "blocked_matrix", "servo_matrix",
            "hold_free_certificate", "servo_decision", "computed_torque_rhp_counts", "fit_piece_candidate",
-           "fit_piece_proved", "PREFILTER_ALPHAS"]
+           "fit_piece_proved", "PREFILTER_ALPHAS", "IntervalCover", "interval_cover", "interval_proved",
+           "check_interval_cover", "INTERVAL_MAX_LEAVES", "INTERVAL_SHRINK_TRIES", "INTERVAL_SAFETY"]
 
 
 @dataclass(frozen=True)
@@ -184,6 +189,148 @@ def computed_torque_rhp_counts(sys: PieceSystem, gains: ServoGains = SERVO_GAINS
     kp, kd = X.exact(gains.kp_per_s2), X.exact(gains.kd_per_s)
     quads = [[kp, kd, 1]] + [[beta * di, di, 1] for di in d]
     return [X.routh_rhp_count(q) for q in quads]
+
+
+INTERVAL_MAX_LEAVES = 200
+"""Sub-intervals tried at most per piece by :func:`interval_cover` (each proved one costs three exact
+positive-definiteness checks of 2N x 2N rational matrices)."""
+INTERVAL_SHRINK_TRIES = 6
+"""Times a sub-interval the exact check rejects is shrunk (its upper end halved towards its lower end, in log
+alpha) before the sweep gives up there."""
+INTERVAL_SAFETY = 0.9
+"""Fraction of the float estimate of a Lyapunov matrix's reach (:func:`tfs.stability.search.interval_extent`)
+that a sub-interval uses on each side of its center."""
+
+
+@dataclass(frozen=True)
+class IntervalCover:
+    """The alpha range of the blocked loop decided by sub-intervals (:func:`interval_cover`).
+
+    Attributes
+    ----------
+    proved : list of (Fraction, Fraction, float)
+        Sub-intervals (lo, hi) exact, ascending and chained, each with the center whose float Lyapunov matrix
+        (:func:`tfs.stability.search.propose_interval_P`) was checked exactly on it.
+    complete : bool
+        Whether ``proved`` covers the whole range (then every alpha of it is Hurwitz).
+    unstable_alpha : float or None
+        An alpha of the range whose float spectrum has an eigenvalue with Re > 0 (a refutation to confirm
+        exactly), when the sweep met one.
+    stuck_at : Fraction or None
+        Where the sweep stopped without covering the range (None when complete).
+    checks : int
+        Exact checks made.
+    """
+
+    proved: list
+    complete: bool
+    unstable_alpha: float | None
+    stuck_at: object
+    checks: int
+
+
+def _max_re(alpha: float, sys: PieceSystem) -> float:
+    return float(np.linalg.eigvals(blocked_matrix(alpha, sys)).real.max())
+
+
+def interval_proved(sys: PieceSystem, lo, hi, center: float, *, lo_hurwitz: bool = False) -> bool:
+    """Whether [lo, hi] (exact) is proved by the float Lyapunov matrix proposed at ``center``, checked exactly
+    (:func:`tfs.stability.exact.check_interval_lyapunov`, grid checks only); False proves nothing (floats that
+    already see the check fail skip it). ``lo_hurwitz``: A(lo) is already proved Hurwitz exactly (P > 0 then
+    follows and is not checked)."""
+    P = propose_interval_P(float(center), sys.weights, sys.tau, sys.beta, sys.mu)
+    if P is None:
+        return False
+    ext = interval_extent(P, float(center), sys.weights, sys.tau, sys.beta, sys.mu)
+    if ext is None or not ext[0] < float(lo) <= float(hi) < ext[1]:
+        return False  # floats already say it fails: the exact check is not worth its time (False proves nothing)
+    ok, _ = X.check_interval_lyapunov([[X.exact(v) for v in row] for row in P], lo, hi, sys.weights, sys.tau,
+                                      sys.beta, sys.mu, ldl_fallback=False, a_lo_hurwitz=lo_hurwitz)
+    return ok
+
+
+def interval_cover(sys: PieceSystem, a_lo, a_hi, *, max_leaves: int = INTERVAL_MAX_LEAVES) -> IntervalCover:
+    """Decide A(alpha) Hurwitz over the exact range [a_lo, a_hi] by a sweep from a_lo: the next sub-interval
+    [l, h] gets a center c > l whose float Lyapunov matrix reaches l (float estimate), h as far as it reaches
+    (times :data:`INTERVAL_SAFETY`), and is checked exactly; a rejected one is shrunk. The float spectrum at l
+    or c with an eigenvalue of Re > 0 stops the sweep with ``unstable_alpha``. Floats only choose; every
+    sub-interval of ``proved`` passed the exact check."""
+    a_lo, a_hi = X.exact(a_lo), X.exact(a_hi)
+    args = (sys.weights, sys.tau, sys.beta, sys.mu)
+    proved, checks, l = [], 0, a_lo
+    step = 1.05  # center / l, adapted to the reach found
+    while True:
+        lf = float(l)
+        if _max_re(lf, sys) > 0:
+            return IntervalCover(proved, False, lf, l, checks)
+        found = None
+        for _ in range(INTERVAL_SHRINK_TRIES + 2):
+            c = lf * step if a_hi > l else lf
+            c = min(c, float(a_hi))
+            P = propose_interval_P(c, *args)
+            ext = None if P is None else interval_extent(P, c, *args)
+            if ext is None:
+                if _max_re(c, sys) > 0:
+                    return IntervalCover(proved, False, c, l, checks)
+                step = 1.0 + (step - 1.0) / 4
+                continue
+            reach_lo = c - INTERVAL_SAFETY * (c - ext[0])
+            if reach_lo > lf and c > lf:  # the center is too far up to reach l: move it down
+                step = 1.0 + (step - 1.0) / 2
+                continue
+            h = c + INTERVAL_SAFETY * (ext[1] - c)
+            found = (c, h, c / lf if lf > 0 else step)
+            break
+        if found is None:
+            return IntervalCover(proved, False, None, l, checks)
+        c, h, ratio = found
+        hi = a_hi if h >= float(a_hi) else X.exact(h)
+        for _ in range(INTERVAL_SHRINK_TRIES):
+            if checks >= max_leaves:
+                return IntervalCover(proved, False, None, l, checks)
+            checks += 1
+            if interval_proved(sys, l, hi, c, lo_hurwitz=bool(proved)):  # l ends the previous one
+                break
+            hi = X.exact(float(np.sqrt(float(l) * float(hi))))  # shrink towards l (log alpha)
+            if not hi > l:
+                return IntervalCover(proved, False, None, l, checks)
+        else:
+            return IntervalCover(proved, False, None, l, checks)
+        proved.append((l, hi, c))
+        if hi >= a_hi:
+            return IntervalCover(proved, True, None, None, checks)
+        # next center about as far above the new l as this one's reach suggests
+        step = max(1.0 + 1e-6, min(4.0, float(np.sqrt(max(h / c, 1.0) * max(ratio, 1.0)))))
+        l = hi
+
+
+def _covers(intervals, a_lo, a_hi) -> bool:
+    """Whether the exact intervals, in order, chain from a_lo to a_hi without a gap (overlaps allowed)."""
+    if not intervals or intervals[0][0] != a_lo or intervals[-1][1] != a_hi:
+        return False
+    return all(lo <= hi for lo, hi in intervals) and all(
+        intervals[k][1] >= intervals[k + 1][0] for k in range(len(intervals) - 1))
+
+
+def check_interval_cover(sys: PieceSystem, a_lo, a_hi, intervals) -> tuple[bool, str]:
+    """Re-check a claimed cover of [a_lo, a_hi] (e.g. from a certificate's evidence) from scratch, exactly: the
+    intervals ``(lo, hi, center)`` (lo, hi exact rationals or their strings 'p/q') chain from a_lo to a_hi, and
+    each is proved by the Lyapunov matrix proposed at its center, checked exactly. Returns (ok, why not)."""
+    from fractions import Fraction
+
+    try:
+        ivs = [(X.exact(Fraction(str(lo))), X.exact(Fraction(str(hi))), float(c)) for lo, hi, c in intervals]
+    except (TypeError, ValueError, ZeroDivisionError) as exc:
+        return False, f"unreadable interval: {exc}"
+    if not _covers([(lo, hi) for lo, hi, _ in ivs], X.exact(a_lo), X.exact(a_hi)):
+        return False, "the intervals do not cover the alpha range"
+    prev = None
+    for lo, hi, c in ivs:
+        chained = prev is not None and prev[0] <= lo <= prev[1]  # lo proved Hurwitz by the previous interval
+        if not (np.isfinite(c) and interval_proved(sys, lo, hi, c, lo_hurwitz=chained)):
+            return False, f"no exactly checked Lyapunov matrix for [{lo}, {hi}]"
+        prev = (lo, hi)
+    return True, ""
 
 
 PREFILTER_ALPHAS = (1e-3, 1e-1, 1e1, 1e3)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["search_hold_free_u", "LYAPUNOV_GUESS_ALPHAS"]
+__all__ = ["search_hold_free_u", "LYAPUNOV_GUESS_ALPHAS", "propose_interval_P", "interval_extent"]
 
 
 def _float_basis(w, tau, beta, mu):
@@ -115,3 +115,58 @@ def search_hold_free_u(w, tau, beta, mu, *, max_iter: int = 10) -> np.ndarray | 
         if worst:
             return u
     return None
+
+
+def _blocked_parts_float(w, tau, beta, mu):
+    n = w.size
+    T = np.diag(tau)
+    K = beta * np.eye(n) + mu * np.outer(np.ones(n), w)
+    A0 = np.block([[np.zeros((n, n)), np.eye(n)], [np.zeros((n, n)), np.zeros((n, n))]])
+    A1 = np.block([[np.zeros((n, n)), np.zeros((n, n))], [-T @ K, -T]])
+    return A0, A1
+
+
+def propose_interval_P(center: float, w, tau, beta, mu) -> np.ndarray | None:
+    """A float symmetric P proposed as a common Lyapunov matrix of A(alpha) for alpha near ``center``: the
+    solution of ``A(c)^T P + P A(c) = -I``, scaled to max |P_ij| = 1; None when A(c) is not Hurwitz in floats or
+    the solve fails. The exact check (:func:`tfs.stability.exact.check_interval_lyapunov`) decides; this only
+    proposes."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    w = np.asarray(w, dtype=float)
+    tau = np.asarray(tau, dtype=float)
+    n = w.size
+    A0, A1 = _blocked_parts_float(w, tau, beta, mu)
+    A = A0 + float(center) * A1
+    if not np.all(np.isfinite(A)) or np.linalg.eigvals(A).real.max() >= 0:
+        return None
+    try:
+        P = solve_continuous_lyapunov(A.T, -np.eye(2 * n))
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    P = 0.5 * (P + P.T)
+    top = float(np.abs(P).max())
+    if not np.isfinite(top) or top == 0:
+        return None
+    return P / top
+
+
+def interval_extent(P: np.ndarray, center: float, w, tau, beta, mu) -> tuple[float, float] | None:
+    """The alpha interval around ``center`` on which ``-(A(alpha)^T P + P A(alpha))`` is positive definite in
+    floats (it is affine in alpha: the generalised eigenvalues of (M1, M(center)) bound it); None when it is not at
+    the center. A float estimate to choose sub-intervals; proves nothing."""
+    from scipy.linalg import eigh
+
+    A0, A1 = _blocked_parts_float(np.asarray(w, dtype=float), np.asarray(tau, dtype=float), beta, mu)
+    M0 = -(A0.T @ P + P @ A0)
+    M1 = -(A1.T @ P + P @ A1)
+    Mc = M0 + center * M1
+    try:
+        if np.linalg.eigvalsh(Mc)[0] <= 0:
+            return None
+        nu = eigh(M1, Mc, eigvals_only=True)  # M(a) = Mc + (a - c) M1 > 0 iff 1 + (a - c) nu_k > 0 for all k
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    lo = center - (1.0 / nu.max() if nu.max() > 0 else np.inf)
+    hi = center + (1.0 / -nu.min() if nu.min() < 0 else np.inf)
+    return lo, hi
