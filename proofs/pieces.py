@@ -32,6 +32,7 @@ from __future__ import annotations
 import functools
 import math
 import time
+from fractions import Fraction
 
 import numpy as np
 import sympy as sp
@@ -177,13 +178,8 @@ def decide_blocked(sys: PieceSystem):
     a_lo, a_hi, (h_lo, h_hi) = _alpha_range(sys)
     ev = {"alpha_range": [float(a_lo), float(a_hi)], "hold_rad": list(sys.hold_rad),
           "theta_switch_rad": sys.theta_switch_rad, "G": sys.G}
-    check = hold_free_certificate(sys)
-    if check is not None:
-        if check.ok:
-            return Verdict.PROVED, {**ev, "certificate": "hold-free Lyapunov (every hold, every alpha > 0)",
-                                    "u": [float(x) for x in check.u], **check.evidence}, None
-        ev["hold_free_check"] = check.evidence
-    # no certificate: look for an unstable hold of the interval, decided exactly
+    # an unstable hold of the interval, decided exactly, first: it rules out every certificate below (an exact
+    # one would make A(alpha) Hurwitz there), so the verdict does not depend on the order, only the time
     alphas = np.geomspace(float(a_lo), float(a_hi), SCAN_POINTS) if a_hi > a_lo else np.array([float(a_lo)])
     re = np.array([np.linalg.eigvals(blocked_matrix(a, sys)).real.max() for a in alphas])
     order = np.argsort(-re)
@@ -193,6 +189,12 @@ def decide_blocked(sys: PieceSystem):
         refuted = _refute_at(sys, float(alphas[k]), float(re[k]), h_lo, h_hi, ev)
         if refuted is not None:
             return refuted
+    check = hold_free_certificate(sys)
+    if check is not None:
+        if check.ok:
+            return Verdict.PROVED, {**ev, "certificate": "hold-free Lyapunov (every hold, every alpha > 0)",
+                                    "u": [float(x) for x in check.u], **check.evidence}, None
+        ev["hold_free_check"] = check.evidence
     # decide the alpha range itself: sub-intervals, each with a common Lyapunov matrix checked exactly
     cover = interval_cover(sys, a_lo, a_hi)
     ev["interval_checks"] = cover.checks
@@ -218,19 +220,34 @@ def decide_blocked(sys: PieceSystem):
 
 
 def _refute_at(sys: PieceSystem, alpha_f: float, re_f: float, h_lo, h_hi, ev: dict):
-    """REFUTED with an exact witness: the hold of [h_lo, h_hi] at ``alpha_f`` (float), its exact alpha, and
-    Routh's count > 0 there; None when no such hold or the exact count is 0 or undecided."""
-    h = _hold_for_alpha(sys, alpha_f, float(h_lo), float(h_hi))
-    if h is None:
-        return None
-    alpha = _alpha_of_hold(sys, X.exact(h))
+    """REFUTED with an exact witness near ``alpha_f`` (float), or None when Routh finds no root with Re > 0 there.
+
+    The witness is a short rational alpha* (alpha_f to 24 bits) checked exactly to lie in the hold interval's
+    alpha range [alpha_lo, alpha_hi] (alpha(h) is continuous on the hold interval, so some hold h* of it has
+    alpha(h*) = alpha*), with Routh's count > 0 on the exact characteristic polynomial at alpha*; ``hold_rad`` is
+    h* in floats. (The exact alpha of a float hold has ~280-bit terms: Routh on it costs 6x more.) Where alpha*
+    falls outside the range, the float hold's exact alpha is used instead."""
+    a_lo, a_hi, _ = _alpha_range(sys)
+    alpha = X.exact(float(np.float32(alpha_f)))
+    if a_lo <= alpha <= a_hi:
+        h = _hold_for_alpha(sys, float(alpha), float(h_lo), float(h_hi))
+        if h is None:  # rounding at an end of the range: the end's hold
+            h = min((float(h_lo), float(h_hi)), key=lambda x: abs(float(_alpha_of_hold(sys, X.exact(x)) - alpha)))
+        exact_kind = "alpha"
+    else:
+        h = _hold_for_alpha(sys, alpha_f, float(h_lo), float(h_hi))
+        if h is None:
+            return None
+        alpha = _alpha_of_hold(sys, X.exact(h))
+        exact_kind = "hold"
     n_rhp = X.routh_rhp_count(X.blocked_charpoly(alpha, sys.weights, sys.tau, sys.beta, sys.mu))
     if not n_rhp:
         return None
     hold = float(X.exact(sys.theta_switch_rad) + X.exact(h))
     return Verdict.REFUTED, {**ev, "rhp_roots": n_rhp}, {
         "hold_rad": hold, "hold_piece_coordinates_rad": h, "alpha": float(alpha), "rhp_roots_exact": n_rhp,
-        "max_re_lambda_float": re_f}
+        "max_re_lambda_float": re_f, "exact": exact_kind,
+        **({"alpha_exact": str(alpha)} if exact_kind == "alpha" else {})}
 
 
 def _max_re(alpha: float, sys: PieceSystem) -> float:
@@ -241,7 +258,8 @@ def recheck_blocked(sys: PieceSystem, verdict, evidence: dict, witness: dict | N
     """Re-check a blocked verdict and its evidence/witness from scratch, trusting nothing but ``sys``: a PROVED by
     sub-intervals stays PROVED only when they cover this system's exact alpha range and each is proved again
     exactly; a hold-free PROVED only when the certificate's exact check holds again; a REFUTED only when its
-    witness hold lies in the interval and Routh counts a root with Re > 0 there. Anything else is OPEN."""
+    witness alpha lies in the exact alpha range (or its witness hold in the hold interval) and Routh counts a
+    root with Re > 0 there. Anything else is OPEN."""
     verdict = Verdict(verdict)
     try:
         a_lo, a_hi, (h_lo, h_hi) = _alpha_range(sys)
@@ -253,10 +271,15 @@ def recheck_blocked(sys: PieceSystem, verdict, evidence: dict, witness: dict | N
             ok, _ = X.check_hold_free(Q, sys.weights, sys.tau, sys.beta, sys.mu)
             return Verdict.PROVED if ok else Verdict.OPEN
         if verdict is Verdict.REFUTED and witness:
-            h = X.exact(witness["hold_piece_coordinates_rad"])
-            if not h_lo <= h <= h_hi:
-                return Verdict.OPEN
-            alpha = _alpha_of_hold(sys, h)
+            if "alpha_exact" in witness:  # an alpha of the range: some hold of the interval has it (continuity)
+                alpha = X.exact(Fraction(str(witness["alpha_exact"])))
+                if not a_lo <= alpha <= a_hi:
+                    return Verdict.OPEN
+            else:
+                h = X.exact(witness["hold_piece_coordinates_rad"])
+                if not h_lo <= h <= h_hi:
+                    return Verdict.OPEN
+                alpha = _alpha_of_hold(sys, h)
             n_rhp = X.routh_rhp_count(X.blocked_charpoly(alpha, sys.weights, sys.tau, sys.beta, sys.mu))
             return Verdict.REFUTED if n_rhp else Verdict.OPEN
     except (KeyError, TypeError, ValueError, ZeroDivisionError, ArithmeticError):

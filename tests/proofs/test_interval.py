@@ -97,12 +97,19 @@ def test_tampered_interval_evidence_is_not_proved(tamper):
 
 
 def test_tampered_witness_and_hold_free_evidence_are_not_accepted():
-    sys = _system((0.0, 2.0))
+    sys = _system((-1.0, 1.0))  # the most unstable alpha (about 0.15) inside the range
     verdict, ev, witness = decide_blocked(sys)
     assert verdict is Verdict.REFUTED
-    assert recheck_blocked(sys, verdict, ev, {**witness, "hold_piece_coordinates_rad": 5.0}) is Verdict.OPEN
-    assert recheck_blocked(_system((1.0, 6.0)), verdict, ev, {**witness, "hold_piece_coordinates_rad": 3.0}) \
-        is Verdict.OPEN  # a stable hold: Routh counts no root with Re > 0
+    assert witness["exact"] == "alpha" and "alpha_exact" in witness
+    assert recheck_blocked(sys, verdict, ev, {**witness, "alpha_exact": "100"}) is Verdict.OPEN  # outside the range
+    assert recheck_blocked(_system((-1.0, 6.0)), verdict, ev, {**witness, "alpha_exact": "5"}) \
+        is Verdict.OPEN  # a stable alpha: Routh counts no root with Re > 0
+    assert recheck_blocked(_system((1.0, 6.0)), verdict, ev, witness) is Verdict.OPEN  # not in that range
+    hold_only = {k: v for k, v in witness.items() if k != "alpha_exact"}
+    assert recheck_blocked(sys, verdict, ev, hold_only) is Verdict.REFUTED  # the float hold, exactly
+    assert recheck_blocked(sys, verdict, ev, {**hold_only, "hold_piece_coordinates_rad": 5.0}) is Verdict.OPEN
+    assert recheck_blocked(_system((1.0, 6.0)), verdict, ev, {**hold_only, "hold_piece_coordinates_rad": 3.0}) \
+        is Verdict.OPEN  # a stable hold
     assert recheck_blocked(sys, Verdict.PROVED, {"u": [1.0, 1.0]}, None) is Verdict.OPEN  # no hold-free u exists
     assert recheck_blocked(sys, Verdict.PROVED, {}, None) is Verdict.OPEN
 
