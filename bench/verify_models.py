@@ -9,11 +9,13 @@ kick of 1e-3 x its scale off the held equilibrium must settle. Settles: the erro
 last 6 s is below half its largest value over the run, and below 1e-2 x the piece's scale sqrt(eps / eps_rel).
 
 Every REFUTED piece held at its witness angle must leave the equilibrium: started 1e-6 x its scale off it, the error
-must grow to 10 x the kick within the 60 s and not end below the kick. (The refutation is local, an unstable
+must grow to 10 x the kick and stay above the kick over the run's last tenth; the run lasts 60 s, or as long as
+exp(Re lambda t) takes to reach 1e3 (the kick's share of the unstable mode may be small), up to 600 s. (The refutation is local, an unstable
 linearisation; the nonlinear system may then stay near the equilibrium on a bounded oscillation (the gain
 gamma + x^2/(G^2 + eps) grows away from x = 0), which a "does not settle" test from a kick already of that
-oscillation's size mistakes for settling.) A witness whose growth rate Re lambda gives less than a factor 10 in
-60 s is counted apart ("refuted_growth_too_slow"), not as agreement or disagreement; the smallest rate is reported. ``--model`` adds model files fitted elsewhere (e.g. by an
+oscillation's size mistakes for settling.) A witness whose growth rate Re lambda gives less than a factor 1e3 in
+600 s is counted apart ("refuted_growth_too_slow"), not as agreement or disagreement; the smallest rate is
+reported. ``--model`` adds model files fitted elsewhere (e.g. by an
 older fit: reports/demo/model.json has refuted pieces).
 
 Usage::
@@ -41,6 +43,8 @@ KICK_REL = 1e-3
 EPS_REL = 0.005
 KICK_REFUTED_REL = 1e-6
 GROWTH_FACTOR = 10.0
+PREDICTED_GROWTH = 1e3
+HOLD_MAX_S = 600.0
 
 
 def _settles(params, G, w, hold_piece_rad) -> bool:
@@ -61,14 +65,23 @@ def _settles(params, G, w, hold_piece_rad) -> bool:
     return bool(last.max() < 0.5 * err.max() and last.max() < 1e-2 * scale)
 
 
-def _leaves_equilibrium(params, G, w, hold_piece_rad) -> bool:
+def _refuted_horizon_s(rate: float) -> float | None:
+    """How long a witness with growth rate ``rate`` [1/s] is simulated: HOLD_S, or longer (up to HOLD_MAX_S) until
+    exp(rate t) = PREDICTED_GROWTH (the kick's share of the unstable mode may be small); None: too slow even then."""
+    if not rate > 0 or rate * HOLD_MAX_S < np.log(PREDICTED_GROWTH):
+        return None
+    return float(max(HOLD_S, np.log(PREDICTED_GROWTH) / rate))
+
+
+def _leaves_equilibrium(params, G, w, hold_piece_rad, horizon_s: float = HOLD_S) -> bool:
     """Held at the witness, from KICK_REFUTED_REL x the scale off the equilibrium: the error grows to
-    GROWTH_FACTOR x the kick within HOLD_S and does not end below the kick (the module docstring)."""
+    GROWTH_FACTOR x the kick within ``horizon_s`` and stays above the kick over its last tenth (the module
+    docstring)."""
     from tfs.stepper import reference_rollout
 
     scale = float(np.sqrt(params.eps / EPS_REL))
     c = (params.beta * G + params.mu * hold_piece_rad) / (params.beta + params.mu * float(np.sum(w)))
-    t = np.linspace(0.0, HOLD_S, 2001)
+    t = np.linspace(0.0, horizon_s, 4001)
     kick = KICK_REFUTED_REL * scale
     try:
         r = reference_rollout(params, G=G, w=w, t_s=t, x0=np.full(w.size, c + kick), theta_R=hold_piece_rad)
@@ -78,7 +91,7 @@ def _leaves_equilibrium(params, G, w, hold_piece_rad) -> bool:
     if not np.all(np.isfinite(err)):
         return True
     e0 = max(float(err[0]), 1e-300)
-    return bool(err.max() >= GROWTH_FACTOR * e0 and err[-1] >= e0)
+    return bool(err.max() >= GROWTH_FACTOR * e0 and err[t >= 0.9 * horizon_s].max() >= e0)
 
 
 def _model_report(model, *, agreement: bool) -> dict:
@@ -113,10 +126,11 @@ def _model_report(model, *, agreement: bool) -> dict:
                 h = blocked.witness["hold_rad"] - sys_.theta_switch_rad
                 rate = float(blocked.witness["max_re_lambda_float"])
                 growth_rates.append(rate)
-                if rate * HOLD_S < np.log(GROWTH_FACTOR):
+                horizon = _refuted_horizon_s(rate)
+                if horizon is None:
                     agree["refuted_growth_too_slow"] += 1
                     continue
-                ok = _leaves_equilibrium(params, sys_.G, sys_.weights, float(h))
+                ok = _leaves_equilibrium(params, sys_.G, sys_.weights, float(h), horizon)
                 agree["refuted_witness_leaves_equilibrium" if ok else "refuted_DISAGREE"] += 1
                 if not _settles(params, sys_.G, sys_.weights, float(h)):
                     agree["refuted_witness_does_not_settle_old_test"] += 1
