@@ -210,11 +210,14 @@ def decide_blocked(sys: PieceSystem):
             return refuted
     return Verdict.OPEN, {**ev, "reason": (
         "no hold-free Lyapunov certificate, no hold of the interval with an exactly unstable linearisation among "
-        f"{alphas.size} scanned, and the sweep of exactly checked Lyapunov matrices stopped at alpha = "
-        f"{float(cover.stuck_at):.6g} of [{float(a_lo):.6g}, {float(a_hi):.6g}] after {cover.checks} checks "
-        f"(at most {INTERVAL_MAX_LEAVES})"
+        f"{alphas.size} scanned, and "
+        + (f"the sweep of exactly checked Lyapunov matrices stopped at alpha = {float(cover.stuck_at):.6g} of "
+           f"[{float(a_lo):.6g}, {float(a_hi):.6g}] after {cover.checks} checks (at most {INTERVAL_MAX_LEAVES})"
+           if cover.checks else
+           f"the float plan of the sweep covers [{float(a_lo):.6g}, {float(a_hi):.6g}] only up to alpha = "
+           f"{float(cover.stuck_at):.6g} within {INTERVAL_MAX_LEAVES} sub-intervals (no exact check was spent)")
         + (f"; float spectrum unstable at alpha = {cover.unstable_alpha:.6g}, not confirmed exactly"
-           if cover.unstable_alpha is not None else "") + ")"),
+           if cover.unstable_alpha is not None else "")),
         "max_re_lambda_scanned": float(re.max()),
         "subintervals_proved_float": [[float(lo), float(hi)] for lo, hi, _ in cover.proved]}, None
 

@@ -150,3 +150,19 @@ def test_the_sweep_trusts_no_float_reach(monkeypatch):
     assert not cover.complete
     for lo, hi, c in cover.proved:
         assert all(_max_re(a, sys) < 0 for a in np.linspace(float(lo), float(hi), 9))
+
+
+def test_a_range_the_float_plan_cannot_cover_spends_no_exact_check(monkeypatch):
+    """The sweep is planned in floats first: with too few sub-intervals allowed, the range stays undecided
+    and the exact check is never called (it is what costs); with enough, the exact sweep covers it."""
+    sys = _system((1.0, 6.0))
+    a_lo, a_hi, _ = _alpha_range(sys)
+    full = SP.interval_cover(sys, a_lo, a_hi)
+    assert full.complete and full.checks >= 2  # this range needs several sub-intervals
+    calls = []
+    real = X.check_interval_lyapunov
+    monkeypatch.setattr(X, "check_interval_lyapunov", lambda *a, **k: calls.append(1) or real(*a, **k))
+    short = SP.interval_cover(sys, a_lo, a_hi, max_leaves=1)
+    assert not short.complete and short.checks == 0 and short.proved == [] and calls == []
+    again = SP.interval_cover(sys, a_lo, a_hi)
+    assert again.complete and len(calls) == again.checks

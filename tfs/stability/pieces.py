@@ -233,17 +233,20 @@ def _max_re(alpha: float, sys: PieceSystem) -> float:
     return float(np.linalg.eigvals(blocked_matrix(alpha, sys)).real.max())
 
 
-def interval_proved(sys: PieceSystem, lo, hi, center: float, *, lo_hurwitz: bool = False) -> bool:
+def interval_proved(sys: PieceSystem, lo, hi, center: float, *, lo_hurwitz: bool = False,
+                    exact: bool = True) -> bool:
     """Whether [lo, hi] (exact) is proved by the float Lyapunov matrix proposed at ``center``, checked exactly
     (:func:`tfs.stability.exact.check_interval_lyapunov`, grid checks only); False proves nothing (floats that
     already see the check fail skip it). ``lo_hurwitz``: A(lo) is already proved Hurwitz exactly (P > 0 then
-    follows and is not checked)."""
+    follows and is not checked). ``exact=False``: the float estimate alone (a plan, proves nothing)."""
     P = propose_interval_P(float(center), sys.weights, sys.tau, sys.beta, sys.mu)
     if P is None:
         return False
     ext = interval_extent(P, float(center), sys.weights, sys.tau, sys.beta, sys.mu)
     if ext is None or not ext[0] < float(lo) <= float(hi) < ext[1]:
         return False  # floats already say it fails: the exact check is not worth its time (False proves nothing)
+    if not exact:
+        return True
     ok, _ = X.check_interval_lyapunov([[X.exact(v) for v in row] for row in P], lo, hi, sys.weights, sys.tau,
                                       sys.beta, sys.mu, ldl_fallback=False, a_lo_hurwitz=lo_hurwitz)
     return ok
@@ -254,7 +257,19 @@ def interval_cover(sys: PieceSystem, a_lo, a_hi, *, max_leaves: int = INTERVAL_M
     [l, h] gets a center c > l whose float Lyapunov matrix reaches l (float estimate), h as far as it reaches
     (times :data:`INTERVAL_SAFETY`), and is checked exactly; a rejected one is shrunk. The float spectrum at l
     or c with an eigenvalue of Re > 0 stops the sweep with ``unstable_alpha``. Floats only choose; every
-    sub-interval of ``proved`` passed the exact check."""
+    sub-interval of ``proved`` passed the exact check.
+
+    The sweep is first planned in floats alone: a range whose plan already needs more than ``max_leaves``
+    sub-intervals, or stops, is returned as that plan (incomplete, with no sub-interval and no exact check), so
+    the exact checks are spent only on ranges they can cover."""
+    plan = _sweep(sys, a_lo, a_hi, max_leaves=max_leaves, exact=False)
+    if not plan.complete:
+        return IntervalCover([], False, plan.unstable_alpha, plan.stuck_at, 0)
+    return _sweep(sys, a_lo, a_hi, max_leaves=max_leaves, exact=True)
+
+
+def _sweep(sys: PieceSystem, a_lo, a_hi, *, max_leaves: int, exact: bool) -> IntervalCover:
+    """The sweep of :func:`interval_cover`; ``exact=False`` plans it in floats (proves nothing)."""
     a_lo, a_hi = X.exact(a_lo), X.exact(a_hi)
     args = (sys.weights, sys.tau, sys.beta, sys.mu)
     proved, checks, l = [], 0, a_lo
@@ -289,7 +304,7 @@ def interval_cover(sys: PieceSystem, a_lo, a_hi, *, max_leaves: int = INTERVAL_M
             if checks >= max_leaves:
                 return IntervalCover(proved, False, None, l, checks)
             checks += 1
-            if interval_proved(sys, l, hi, c, lo_hurwitz=bool(proved)):  # l ends the previous one
+            if interval_proved(sys, l, hi, c, lo_hurwitz=bool(proved), exact=exact):  # l ends the previous one
                 break
             hi = X.exact(float(np.sqrt(float(l) * float(hi))))  # shrink towards l (log alpha)
             if not hi > l:
