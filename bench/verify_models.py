@@ -87,7 +87,7 @@ def _leaves_equilibrium(params, G, w, hold_piece_rad, horizon_s: float = HOLD_S)
         r = reference_rollout(params, G=G, w=w, t_s=t, x0=np.full(w.size, c + kick), theta_R=hold_piece_rad)
     except RuntimeError:
         return True  # the solver fails: it does not stay at the equilibrium
-    err = np.abs(r["theta"] - float(np.sum(w)) * c)
+    err = np.abs(r.theta - float(np.sum(w)) * c)
     if not np.all(np.isfinite(err)):
         return True
     e0 = max(float(err[0]), 1e-300)
