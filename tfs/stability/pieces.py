@@ -233,17 +233,27 @@ def _max_re(alpha: float, sys: PieceSystem) -> float:
     return float(np.linalg.eigvals(blocked_matrix(alpha, sys)).real.max())
 
 
+def _proposal(sys: PieceSystem, center: float, memo: dict | None = None):
+    """(P, reach) proposed at ``center`` (:func:`tfs.stability.search.propose_interval_P` and
+    :func:`tfs.stability.search.interval_extent`; either may be None), computed once per center in ``memo``."""
+    if memo is not None and center in memo:
+        return memo[center]
+    P = propose_interval_P(center, sys.weights, sys.tau, sys.beta, sys.mu)
+    out = (P, None if P is None else interval_extent(P, center, sys.weights, sys.tau, sys.beta, sys.mu))
+    if memo is not None:
+        memo[center] = out
+    return out
+
+
 def interval_proved(sys: PieceSystem, lo, hi, center: float, *, lo_hurwitz: bool = False,
-                    exact: bool = True) -> bool:
+                    exact: bool = True, memo: dict | None = None) -> bool:
     """Whether [lo, hi] (exact) is proved by the float Lyapunov matrix proposed at ``center``, checked exactly
     (:func:`tfs.stability.exact.check_interval_lyapunov`, grid checks only); False proves nothing (floats that
     already see the check fail skip it). ``lo_hurwitz``: A(lo) is already proved Hurwitz exactly (P > 0 then
-    follows and is not checked). ``exact=False``: the float estimate alone (a plan, proves nothing)."""
-    P = propose_interval_P(float(center), sys.weights, sys.tau, sys.beta, sys.mu)
-    if P is None:
-        return False
-    ext = interval_extent(P, float(center), sys.weights, sys.tau, sys.beta, sys.mu)
-    if ext is None or not ext[0] < float(lo) <= float(hi) < ext[1]:
+    follows and is not checked). ``exact=False``: the float estimate alone (a plan, proves nothing). ``memo``:
+    proposals already made (:func:`_proposal`)."""
+    P, ext = _proposal(sys, float(center), memo)
+    if P is None or ext is None or not ext[0] < float(lo) <= float(hi) < ext[1]:
         return False  # floats already say it fails: the exact check is not worth its time (False proves nothing)
     if not exact:
         return True
@@ -262,16 +272,16 @@ def interval_cover(sys: PieceSystem, a_lo, a_hi, *, max_leaves: int = INTERVAL_M
     The sweep is first planned in floats alone: a range whose plan already needs more than ``max_leaves``
     sub-intervals, or stops, is returned as that plan (incomplete, with no sub-interval and no exact check), so
     the exact checks are spent only on ranges they can cover."""
-    plan = _sweep(sys, a_lo, a_hi, max_leaves=max_leaves, exact=False)
+    memo: dict = {}  # the proposals of the float plan serve the exact sweep: one Lyapunov solve per center
+    plan = _sweep(sys, a_lo, a_hi, max_leaves=max_leaves, exact=False, memo=memo)
     if not plan.complete:
         return IntervalCover([], False, plan.unstable_alpha, plan.stuck_at, 0)
-    return _sweep(sys, a_lo, a_hi, max_leaves=max_leaves, exact=True)
+    return _sweep(sys, a_lo, a_hi, max_leaves=max_leaves, exact=True, memo=memo)
 
 
-def _sweep(sys: PieceSystem, a_lo, a_hi, *, max_leaves: int, exact: bool) -> IntervalCover:
+def _sweep(sys: PieceSystem, a_lo, a_hi, *, max_leaves: int, exact: bool, memo: dict) -> IntervalCover:
     """The sweep of :func:`interval_cover`; ``exact=False`` plans it in floats (proves nothing)."""
     a_lo, a_hi = X.exact(a_lo), X.exact(a_hi)
-    args = (sys.weights, sys.tau, sys.beta, sys.mu)
     proved, checks, l = [], 0, a_lo
     step = 1.05  # center / l, adapted to the reach found
     while True:
@@ -282,8 +292,7 @@ def _sweep(sys: PieceSystem, a_lo, a_hi, *, max_leaves: int, exact: bool) -> Int
         for _ in range(INTERVAL_SHRINK_TRIES + 2):
             c = lf * step if a_hi > l else lf
             c = min(c, float(a_hi))
-            P = propose_interval_P(c, *args)
-            ext = None if P is None else interval_extent(P, c, *args)
+            P, ext = _proposal(sys, c, memo)
             if ext is None:
                 if _max_re(c, sys) > 0:
                     return IntervalCover(proved, False, c, l, checks)
@@ -304,7 +313,7 @@ def _sweep(sys: PieceSystem, a_lo, a_hi, *, max_leaves: int, exact: bool) -> Int
             if checks >= max_leaves:
                 return IntervalCover(proved, False, None, l, checks)
             checks += 1
-            if interval_proved(sys, l, hi, c, lo_hurwitz=bool(proved), exact=exact):  # l ends the previous one
+            if interval_proved(sys, l, hi, c, lo_hurwitz=bool(proved), exact=exact, memo=memo):  # l ends the previous
                 break
             hi = X.exact(float(np.sqrt(float(l) * float(hi))))  # shrink towards l (log alpha)
             if not hi > l:
