@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..driver import ChainPiece, run_chain
+from ..driver import run_chain
 from ..stepper import StepperError
 from .fit_piece import FittedPiece
 from .settings import DEFAULT_FIT
@@ -60,8 +60,7 @@ def chain_replay(pieces, theta0: float, v0: float, rate_hz: float) -> np.ndarray
     ndarray, shape (pieces[-1].k1 + 1,)
         The plan at every sample [rad].
     """
-    run = run_chain([ChainPiece(t_start_s=p.k0 / rate_hz, goal=p.goal, weights=p.weights, params=p.params)
-                     for p in pieces],
+    run = run_chain([p.chain_piece(rate_hz) for p in pieces],
                     theta0=theta0, v0=v0, rate_hz=rate_hz, n_steps=pieces[-1].k1, t0_s=0.0)
     return run.theta
 
@@ -123,7 +122,7 @@ def chain_gain(pieces, theta0: float, v0: float, rate_hz: float, rom_rad: float,
 def piece_map(piece: FittedPiece, th: float, v: float, rate_hz: float, rom_rad: float) -> PieceMap | None:
     """One piece's part of :func:`chain_gain` from the chain state (th, v) [rad, rad/s]; None if it runs away."""
     k0, k1, params = piece.k0, piece.k1, piece.params
-    chain = [ChainPiece(t_start_s=k0 / rate_hz, goal=piece.goal, weights=piece.weights, params=params)]
+    chain = [piece.chain_piece(rate_hz)]
     d = max(1e-3 * math.sqrt(params.eps / DEFAULT_FIT.eps_rel), 1e-6 * rom_rad, 1e-9)
     runs = []
     try:

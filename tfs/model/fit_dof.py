@@ -27,7 +27,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..driver import ChainPiece, reference_chain
+from ..driver import reference_chain
 from ..params import TFSParams
 from ..stability import pieces as safeguard
 from ..stepper import DEFAULT_TOLERANCE_RAD
@@ -188,7 +188,7 @@ def _replay_error(fit: DofFit, q, v_start: float, rate_hz: float) -> float:
     """The expected replay error of a DOF's fit [rad]: the RMSE of its converged solution (CasADi cvodes,
     :func:`tfs.driver.reference_chain`) against the recording, plus the largest distance of the fit's plan (the
     stepper's solution) from it."""
-    chain = [ChainPiece(t_start_s=p.k0 / rate_hz, goal=p.goal, weights=p.weights, params=p.params) for p in fit.pieces]
+    chain = [p.chain_piece(rate_hz) for p in fit.pieces]
     try:
         ref = reference_chain(chain, theta0=float(q[0]), v0=float(v_start), t_s=np.arange(q.size) / rate_hz,
                               rtol=1e-9, atol=1e-11)

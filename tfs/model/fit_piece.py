@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..driver import ChainPiece
 from ..learning import fit_constrained, primitive_regressors
 from ..params import TFSParams
 from ..stability import pieces as safeguard
@@ -50,6 +51,10 @@ class FittedPiece:
     goal: float
     weights: np.ndarray
     params: TFSParams
+
+    def chain_piece(self, rate_hz: float) -> ChainPiece:
+        """The piece as the stepping driver runs it: taking over at sample ``k0`` of a ``rate_hz`` recording."""
+        return ChainPiece(t_start_s=self.k0 / rate_hz, goal=self.goal, weights=self.weights, params=self.params)
 
 
 @dataclass(frozen=True)
