@@ -7,13 +7,7 @@ from pathlib import Path
 
 
 def register(subparsers) -> None:
-    """Add the ``classify`` sub-command to ``subparsers``.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        The ``tfs`` parser's sub-command set.
-    """
+    """Add ``tfs classify`` to the sub-command set (the protocol: :mod:`tfs.app.commands`)."""
     p = subparsers.add_parser("classify", help="recognise the exercise of a recording (nearest reference)",
                               description=__doc__.splitlines()[0])
     p.add_argument("recording", type=Path)
@@ -24,18 +18,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    """Run ``tfs classify`` with parsed ``args``.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The options of :func:`register`, already checked by their types.
-
-    Returns
-    -------
-    int
-        The exit status (0: success; failures raise and are reported by :func:`tfs.app.main.main`).
-    """
+    """Run ``tfs classify`` with its parsed options; returns the exit status (:mod:`tfs.app.commands`)."""
     from tfs import trainer as T
     from tfs.datasets import load_recording_for
 

@@ -17,13 +17,7 @@ from ..checks import UsageError, blame, check_outputs
 
 
 def register(subparsers) -> None:
-    """Add the ``compare`` sub-command to ``subparsers``.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        The ``tfs`` parser's sub-command set.
-    """
+    """Add ``tfs compare`` to the sub-command set (the protocol: :mod:`tfs.app.commands`)."""
     p = subparsers.add_parser("compare", help="score an execution against a reference (Virtual Trainer)",
                               description=__doc__.splitlines()[0])
     p.add_argument("paths", nargs="+", type=Path,
@@ -41,18 +35,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    """Run ``tfs compare`` with parsed ``args``.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The options of :func:`register`, already checked by their types.
-
-    Returns
-    -------
-    int
-        The exit status (0: success; failures raise and are reported by :func:`tfs.app.main.main`).
-    """
+    """Run ``tfs compare`` with its parsed options; returns the exit status (:mod:`tfs.app.commands`)."""
     from tfs import trainer as T
     from tfs.datasets import UI_PRMD_TRAINER_JOINTS, load_recording, load_recording_for
 

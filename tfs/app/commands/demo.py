@@ -22,13 +22,7 @@ def check_report_outputs(folder: Path, inputs) -> None:
 
 
 def register(subparsers) -> None:
-    """Add the ``demo`` sub-command to ``subparsers``.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        The ``tfs`` parser's sub-command set.
-    """
+    """Add ``tfs demo`` to the sub-command set (the protocol: :mod:`tfs.app.commands`)."""
     p = subparsers.add_parser("demo", help="fit, verify, simulate and report on the bundled recording",
                               description=__doc__)
     p.add_argument("-o", "--output", type=Path, default=None,
@@ -40,18 +34,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    """Run ``tfs demo`` with parsed ``args``.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The options of :func:`register`, already checked by their types.
-
-    Returns
-    -------
-    int
-        The exit status (0: success; failures raise and are reported by :func:`tfs.app.main.main`).
-    """
+    """Run ``tfs demo`` with its parsed options; returns the exit status (:mod:`tfs.app.commands`)."""
     from ..report import DemoSettings, run_demo
 
     if args.output is None:  # the default folder, with its parent, below the working folder

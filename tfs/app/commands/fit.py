@@ -10,18 +10,7 @@ from ..checks import blame, check_outputs, positive_hz
 
 
 def register(subparsers) -> argparse.ArgumentParser:
-    """Add the ``fit`` sub-command to ``subparsers``.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        The ``tfs`` parser's sub-command set.
-
-    Returns
-    -------
-    argparse.ArgumentParser
-        The ``fit`` parser; its ``func`` default is :func:`run`.
-    """
+    """Add ``tfs fit`` to the sub-command set (the protocol: :mod:`tfs.app.commands`)."""
     p = subparsers.add_parser("fit", help="fit a movement model to a recording",
                               description="Segment a recording at its zero-velocity points and fit every segment "
                                           "(paper §2.2, §3.4); write the model as JSON.")
@@ -42,18 +31,7 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    """Run ``tfs fit`` with parsed ``args``.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The options of :func:`register`, already checked by their types.
-
-    Returns
-    -------
-    int
-        The exit status (0: success; failures raise and are reported by :func:`tfs.app.main.main`).
-    """
+    """Run ``tfs fit`` with its parsed options; returns the exit status (:mod:`tfs.app.commands`)."""
     from tfs.datasets import load_recording
     from tfs.model import DEFAULT_FIT, fit_model, parameter_count, save_model
     from tfs.replay import relative_rmse, replay

@@ -6,18 +6,7 @@ import argparse
 
 
 def register(subparsers) -> argparse.ArgumentParser:
-    """Add the ``info`` sub-command to ``subparsers``.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        The ``tfs`` parser's sub-command set.
-
-    Returns
-    -------
-    argparse.ArgumentParser
-        The ``info`` parser; its ``func`` default is :func:`run`.
-    """
+    """Add ``tfs info`` to the sub-command set (the protocol: :mod:`tfs.app.commands`)."""
     p = subparsers.add_parser("info", help="summarise a movement model file",
                               description="Print a model's provenance, parameters and segments.")
     p.add_argument("model", help="model file (JSON)")
@@ -26,18 +15,7 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    """Run ``tfs info`` with parsed ``args``.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The options of :func:`register`, already checked by their types.
-
-    Returns
-    -------
-    int
-        The exit status (0: success; failures raise and are reported by :func:`tfs.app.main.main`).
-    """
+    """Run ``tfs info`` with its parsed options; returns the exit status (:mod:`tfs.app.commands`)."""
     import numpy as np
 
     from tfs.model import MODEL_FORMAT, MODEL_VERSION, load_model

@@ -10,13 +10,7 @@ from .demo import check_report_outputs
 
 
 def register(subparsers) -> None:
-    """Add the ``report`` sub-command to ``subparsers``.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        The ``tfs`` parser's sub-command set.
-    """
+    """Add ``tfs report`` to the sub-command set (the protocol: :mod:`tfs.app.commands`)."""
     p = subparsers.add_parser("report", help="verification report (HTML + Markdown) for a model or the paper",
                               description=__doc__)
     p.add_argument("model", nargs="?", type=Path, help="movement model (JSON); omit for the paper's parameters")
@@ -29,18 +23,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    """Run ``tfs report`` with parsed ``args``.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The options of :func:`register`, already checked by their types.
-
-    Returns
-    -------
-    int
-        The exit status (0: success; failures raise and are reported by :func:`tfs.app.main.main`).
-    """
+    """Run ``tfs report`` with its parsed options; returns the exit status (:mod:`tfs.app.commands`)."""
     from ..report import DemoSettings, run_report
 
     check_report_outputs(args.output, [("MODEL", args.model), ("--robot", Path(args.robot))])

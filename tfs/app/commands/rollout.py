@@ -36,18 +36,7 @@ def parse_goals(text: str | None) -> dict[str, float]:
 
 
 def register(subparsers) -> argparse.ArgumentParser:
-    """Add the ``rollout`` sub-command to ``subparsers``.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        The ``tfs`` parser's sub-command set.
-
-    Returns
-    -------
-    argparse.ArgumentParser
-        The ``rollout`` parser; its ``func`` default is :func:`run`.
-    """
+    """Add ``tfs rollout`` to the sub-command set (the protocol: :mod:`tfs.app.commands`)."""
     p = subparsers.add_parser("rollout", help="replay a movement model to a CSV file",
                               description="Replay a model as a sequence of subgoals (paper §4) and write the plan "
                                           "(time + one column per joint, radians) in our CSV format.")
@@ -63,18 +52,7 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    """Run ``tfs rollout`` with parsed ``args``.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The options of :func:`register`, already checked by their types.
-
-    Returns
-    -------
-    int
-        The exit status (0: success; failures raise and are reported by :func:`tfs.app.main.main`).
-    """
+    """Run ``tfs rollout`` with its parsed options; returns the exit status (:mod:`tfs.app.commands`)."""
     from tfs.io_csv import write_csv
     from tfs.model import load_model
     from tfs.replay import replay

@@ -23,13 +23,7 @@ MAX_PLANT_STEPS = 8 * MAX_CONTROL_TICKS
 
 
 def register(subparsers) -> None:
-    """Add the ``simulate`` sub-command to ``subparsers``.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        The ``tfs`` parser's sub-command set.
-    """
+    """Add ``tfs simulate`` to the sub-command set (the protocol: :mod:`tfs.app.commands`)."""
     p = subparsers.add_parser("simulate", help="perform a model on a humanoid, optionally pushed",
                               description=__doc__.splitlines()[0])
     p.add_argument("model", type=Path, help="movement model (JSON, from `tfs fit`)")
@@ -60,18 +54,7 @@ def _progress(t_s: float, total_s: float) -> None:
 
 
 def run(args) -> int:
-    """Run ``tfs simulate`` with parsed ``args``.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The options of :func:`register`, already checked by their types.
-
-    Returns
-    -------
-    int
-        The exit status (0: success; failures raise and are reported by :func:`tfs.app.main.main`).
-    """
+    """Run ``tfs simulate`` with its parsed options; returns the exit status (:mod:`tfs.app.commands`)."""
     import numpy as np
 
     from robots.control import ControlSettings, PlantDivergedError, simulate

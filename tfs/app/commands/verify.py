@@ -17,13 +17,7 @@ from pathlib import Path
 
 
 def register(subparsers) -> None:
-    """Add the ``verify`` sub-command to ``subparsers``.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        The ``tfs`` parser's sub-command set.
-    """
+    """Add ``tfs verify`` to the sub-command set (the protocol: :mod:`tfs.app.commands`)."""
     p = subparsers.add_parser("verify", help="check the stability claims (exact proofs, SOS certificates)",
                               description=__doc__.splitlines()[0])
     p.add_argument("model", nargs="?", type=Path, help="a fitted movement model (JSON) to check piece by piece")
@@ -81,18 +75,7 @@ def _piece_table(certs, coverage) -> str:
 
 
 def run(args) -> int:
-    """Run ``tfs verify`` with parsed ``args``.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The options of :func:`register`, already checked by their types.
-
-    Returns
-    -------
-    int
-        The exit status (0: success; failures raise and are reported by :func:`tfs.app.main.main`).
-    """
+    """Run ``tfs verify`` with its parsed options; returns the exit status (:mod:`tfs.app.commands`)."""
     from tfs.files import load_json
     from tfs.model import load_model
     from tfs.params import PAPER, TFSParams
