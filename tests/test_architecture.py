@@ -154,15 +154,22 @@ def test_no_private_import_across_layers():
     assert not bad, "private names imported across layers:\n" + "\n".join(bad)
 
 
-def test_import_tfs_loads_no_robot_proof_or_app_module():
-    """Rule 6, in a fresh interpreter (the static rules cannot see what a package's __init__ pulls in)."""
-    code = ("import json, sys, tfs; print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in "
-            "('robots', 'proofs') or m == 'tfs.app' or m.startswith('tfs.app.'))))")
+LOADED_OUTSIDE_CORE = ("sorted(m for m in sys.modules if m.split('.')[0] in ('robots', 'proofs') "
+                       "or m == 'tfs.app' or m.startswith('tfs.app.'))")
+
+
+def _fresh_python_json(code: str):
+    """Run ``code`` in a fresh interpreter on the project and decode the JSON its last output line holds."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(PROJECT_ROOT), os.environ.get("PYTHONPATH", "")]))
     run = subprocess.run([sys.executable, "-c", code], cwd=PROJECT_ROOT, env=env, capture_output=True, text=True,
                          timeout=300)
     assert run.returncode == 0, run.stderr
-    loaded = json.loads(run.stdout.strip().splitlines()[-1])
+    return json.loads(run.stdout.strip().splitlines()[-1])
+
+
+def test_import_tfs_loads_no_robot_proof_or_app_module():
+    """Rule 6, in a fresh interpreter (the static rules cannot see what a package's __init__ pulls in)."""
+    loaded = _fresh_python_json(f"import json, sys, tfs; print(json.dumps({LOADED_OUTSIDE_CORE}))")
     assert loaded == [], f"import tfs loads {loaded}"
 
 
@@ -182,15 +189,10 @@ def test_no_module_is_over_the_size_limit():
 def test_the_package_face_resolves_to_core_objects():
     """Rule 8: every name of ``tfs.__all__`` is there, defined in the core, and loading them all loads no
     robot, proof or app module (fresh interpreter)."""
-    code = ("import json, sys, tfs\n"
-            "where = {n: getattr(getattr(tfs, n), '__module__', getattr(getattr(tfs, n), '__name__', 'tfs')) "
-            "for n in tfs.__all__ if n != '__version__'}\n"
-            "loaded = sorted(m for m in sys.modules if m.split('.')[0] in ('robots', 'proofs') or m.startswith('tfs.app'))\n"
-            "print(json.dumps([where, loaded]))")
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(PROJECT_ROOT), os.environ.get("PYTHONPATH", "")]))
-    run = subprocess.run([sys.executable, "-c", code], cwd=PROJECT_ROOT, env=env, capture_output=True, text=True,
-                         timeout=300)
-    assert run.returncode == 0, run.stderr
-    where, loaded = json.loads(run.stdout.strip().splitlines()[-1])
+    where, loaded = _fresh_python_json(
+        "import json, sys, tfs\n"
+        "where = {n: getattr(getattr(tfs, n), '__module__', getattr(getattr(tfs, n), '__name__', 'tfs')) "
+        "for n in tfs.__all__ if n != '__version__'}\n"
+        f"print(json.dumps([where, {LOADED_OUTSIDE_CORE}]))")
     assert {n: layer_of(m) for n, m in where.items() if layer_of(m) != "core"} == {}
     assert loaded == []
