@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from robots.control import ControlSettings
-from tfs.app.report.demo import DEMO_KD, DEMO_KP
+from tfs.params import SERVO_GAINS
 from tfs.app.report.virtual_trainer import SETTLE_S, run_trainer_demo
 
 
@@ -15,7 +15,7 @@ from tfs.app.report.virtual_trainer import SETTLE_S, run_trainer_demo
 def demo_and_warnings():
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        demo = run_trainer_demo(control=ControlSettings(kp=DEMO_KP, kd=DEMO_KD, substeps=8))
+        demo = run_trainer_demo(control=ControlSettings(kp=SERVO_GAINS.kp_per_s2, kd=SERVO_GAINS.kd_per_s, substeps=8))
     return demo, caught
 
 

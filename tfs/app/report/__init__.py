@@ -19,8 +19,8 @@ model_figures
 The figures that need only the maths core (Figures 1-3) stay in :mod:`tfs.figures`.
 """
 
-from .demo import DEMO_KD, DEMO_KP, DemoSettings, OutputExistsError, ReportRun, run_demo, run_report
+from .demo import DemoSettings, OutputExistsError, ReportRun, run_demo, run_report
 from .document import Report, Section, StageFailure, run_stage
 
-__all__ = ["DEMO_KD", "DEMO_KP", "DemoSettings", "OutputExistsError", "Report", "ReportRun", "Section",
+__all__ = ["DemoSettings", "OutputExistsError", "Report", "ReportRun", "Section",
            "StageFailure", "run_demo", "run_report", "run_stage"]

@@ -30,10 +30,6 @@ of the recorded drinking trial's last phase (hand home) and the final hold. Slow
 the timed policy rejoins the unperturbed run only when the plan's pieces converge to their common sub-goal
 (measurements: ``docs/measurements/robots.md``)."""
 
-DEMO_KP = SERVO_GAINS.kp_per_s2
-DEMO_KD = SERVO_GAINS.kd_per_s
-"""Computed-torque PD gains of the demo [1/s^2], [1/s]: :data:`tfs.params.SERVO_GAINS`, the ones ``tfs verify``
-checks."""
 
 
 class OutputExistsError(FileExistsError):
@@ -70,8 +66,8 @@ class DemoSettings:
     time_scale: float = DEFAULT_TIME_SCALE
     rate_hz: float = CONTROL_RATE_HZ
     plant_substeps: int = 8
-    kp: float = DEMO_KP
-    kd: float = DEMO_KD
+    kp: float = SERVO_GAINS.kp_per_s2  # the gains tfs verify checks [1/s^2]
+    kd: float = SERVO_GAINS.kd_per_s  # [1/s]
     command_line: str = field(default_factory=lambda: shlex.join(["tfs", *sys.argv[1:]]))
 
     def control(self):
