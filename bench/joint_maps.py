@@ -7,7 +7,7 @@ human_ui_prmd_vicon.json``, over every frame of the s01 files m01-m10 of the epi
 
 ``python bench/joint_maps.py --fit OUT.json`` chooses the map: for each URDF joint, the Vicon column, sign and
 offset that minimise the mean squared landmark error over the e02 files (every 25th frame), by a greedy search
-over the candidate columns (coordinate descent, two passes) and a joint least-squares refinement of the offsets.
+over the candidate columns (coordinate descent) and a joint least-squares refinement of the offsets.
 """
 
 from __future__ import annotations
@@ -32,19 +32,21 @@ VICON = ROOT.parent / "shared" / "data" / "ui-prmd" / "Segmented Movements" / "V
 MAP_PATH = JOINT_MAP_DIR / "human_ui_prmd_vicon.json"
 COLUMNS = tuple(f"{j}.{a}" for j in UI_PRMD_VICON_JOINTS for a in ("Y", "X", "Z"))
 
-# URDF joint -> the Vicon joints whose columns are candidates (by anatomy; the search picks column and sign)
-_TRUNK = ("thorax", "left_thorax", "right_thorax", "pelvis", "left_pelvis", "right_pelvis", "left_hip", "right_hip")
+# URDF joint -> the Vicon joints whose columns are candidates (by anatomy and by which columns move in the one-joint
+# exercises: the femur angles in the straight-leg raise m06, the tibia angles in the squat m01); the search picks
+# column, sign and offset. Limbs first: the trunk and clavicle joints are chosen with the limbs in place.
+_TRUNK = ("thorax", "pelvis", "right_pelvis", "right_thorax")
 CANDIDATES: dict[str, tuple[str, ...]] = {}
 for _s in ("right", "left"):
     CANDIDATES.update({
-        f"{_s}_clavicle_joint_X": (f"{_s}_clavicle", f"{_s}_shoulder"),
-        **{f"{_s}_shoulder_{a}": (f"{_s}_clavicle", f"{_s}_shoulder", f"{_s}_elbow", f"{_s}_radius") for a in "ZXY"},
-        f"{_s}_elbow_Z": (f"{_s}_elbow", f"{_s}_radius", f"{_s}_shoulder"),
-        **{f"{_s}_hip_{a}": (f"{_s}_hip", f"{_s}_femur", f"{_s}_pelvis", f"{_s}_knee", f"{_s}_tibia") for a in "ZXY"},
-        f"{_s}_knee_Z": (f"{_s}_knee", f"{_s}_tibia", f"{_s}_femur", f"{_s}_ankle"),
+        **{f"{_s}_shoulder_{a}": (f"{_s}_shoulder",) for a in "ZXY"},
+        f"{_s}_elbow_Z": (f"{_s}_elbow", f"{_s}_radius"),
+        **{f"{_s}_hip_{a}": (f"{_s}_femur", f"{_s}_hip") for a in "ZXY"},
+        f"{_s}_knee_Z": (f"{_s}_tibia", f"{_s}_knee"),
     })
 CANDIDATES.update({"middle_lumbar_Z": _TRUNK, "middle_lumbar_X": _TRUNK,
-                   "middle_thoracic_Z": _TRUNK, "middle_thoracic_X": _TRUNK, "middle_thoracic_Y": _TRUNK})
+                   "middle_thoracic_Z": _TRUNK, "middle_thoracic_X": _TRUNK, "middle_thoracic_Y": _TRUNK,
+                   "right_clavicle_joint_X": ("right_clavicle",), "left_clavicle_joint_X": ("left_clavicle",)})
 
 
 def files(episode: str):
@@ -89,19 +91,31 @@ def _best_offset(data, mapping, joint, col, sign):
     grid = np.deg2rad(np.arange(-180.0, 180.0, 60.0))
     costs = [data.cost({**mapping, joint: (col, sign, g)}) for g in grid]
     lo, hi = grid[int(np.argmin(costs))] - np.deg2rad(60), grid[int(np.argmin(costs))] + np.deg2rad(60)
-    for _ in range(9):  # golden-section refinement
-        a, b = hi - 0.618 * (hi - lo), lo + 0.618 * (hi - lo)
-        if data.cost({**mapping, joint: (col, sign, a)}) < data.cost({**mapping, joint: (col, sign, b)}):
-            hi = b
+    g = 0.618
+
+    def f(x):
+        return data.cost({**mapping, joint: (col, sign, x)})
+
+    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+    fa, fb = f(a), f(b)
+    for _ in range(9):  # golden-section refinement, one new evaluation per step
+        if fa < fb:
+            hi, b, fb = b, a, fa
+            a = hi - g * (hi - lo)
+            fa = f(a)
         else:
-            lo = a
-    off = 0.5 * (lo + hi)
-    return data.cost({**mapping, joint: (col, sign, off)}), off
+            lo, a, fa = a, b, fb
+            b = lo + g * (hi - lo)
+            fb = f(b)
+    return (fa, a) if fa < fb else (fb, b)
 
 
-def fit(data: _Data, passes: int = 2) -> dict:
-    """The greedy search and the joint refinement (module docstring); returns ``{joint: (column, sign, offset)}``."""
-    mapping: dict = {}
+def fit(data: _Data, passes: int = 1, start: dict | None = None) -> dict:
+    """The greedy search and the joint refinement (module docstring); returns ``{joint: (column, sign, offset)}``.
+
+    ``start``: a map to improve (same form), e.g. the shipped one; default the empty map.
+    """
+    mapping: dict = dict(start or {})
     for pss in range(passes):
         for joint, vicon_joints in CANDIDATES.items():
             best = (data.cost(mapping), mapping.get(joint))
@@ -172,6 +186,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print the check as one JSON object")
     ap.add_argument("--fit", type=Path, help="choose the map on the e02 files and write it here")
+    ap.add_argument("--passes", type=int, default=1, help="with --fit: passes of the greedy search")
+    ap.add_argument("--start", type=Path, help="with --fit: improve this map (default: start from none)")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
     robot = load_robot("human")
@@ -180,7 +196,11 @@ def main(argv=None) -> int:
         return 0
     if args.fit:
         data = _Data(robot, files("e02"), every=25)
-        mapping = fit(data)
+        start = None
+        if args.start:
+            jm0 = load_joint_map(robot, path=args.start)
+            start = {j: (COLUMNS.index(d), int(sg), float(o)) for d, j, sg, o in zip(jm0.dofs, jm0.joints, jm0.sign, jm0.offset_rad)}
+        mapping = fit(data, passes=args.passes, start=start)
         write_map(mapping, args.fit, 1000 * np.sqrt(data.cost(mapping)))
         return 0
     out = check(robot, load_joint_map(robot, path=MAP_PATH))

@@ -23,8 +23,8 @@ import numpy as np
 
 from robots.models import Robot, RobotError
 
-__all__ = ["CANONICAL_DOFS", "JOINT_MAP_DIR", "JointMap", "identity_joint_map", "joint_map_from_dict",
-           "load_joint_map"]
+__all__ = ["CANONICAL_DOFS", "JOINT_MAP_DIR", "JointMap", "UnmappedJointsError", "identity_joint_map",
+           "joint_map_from_dict", "load_joint_map", "load_joint_map_for", "mapped_dofs", "shipped_map_files"]
 
 CANONICAL_DOFS: tuple[str, ...] = tuple(
     f"{side}_{dof}"
@@ -224,3 +224,73 @@ def identity_joint_map(robot: Robot, *, joints=None) -> JointMap:
     """Drive URDF joints directly (DOF name = joint name, sign +1, offset 0); default: every joint of the robot."""
     joints = robot.joint_names if joints is None else tuple(joints)
     return joint_map_from_dict(robot, {j: {"joint": j} for j in joints})
+
+
+class UnmappedJointsError(RobotError):
+    """Recorded DOFs that no shipped joint map of the robot drives; the message lists them by name."""
+
+
+def shipped_map_files(robot: Robot) -> tuple[Path, ...]:
+    """The shipped maps of ``robot``: ``<name>.json`` (the canonical arm DOFs) then ``<name>_*.json`` (the columns
+    of one dataset each, e.g. ``human_ui_prmd_vicon.json``)."""
+    main = JOINT_MAP_DIR / f"{robot.name}.json"
+    extra = sorted(JOINT_MAP_DIR.glob(f"{robot.name}_*.json"))
+    return tuple(([main] if main.is_file() else []) + extra)
+
+
+def _shipped_entries(robot: Robot) -> dict:
+    """DOF -> (entry, file) over every shipped map of ``robot`` (the first file naming a DOF wins)."""
+    entries: dict = {}
+    for path in shipped_map_files(robot):
+        try:
+            data = json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise RobotError(f"{path}: not valid JSON ({exc})") from exc
+        for dof, entry in data.get("dofs", {}).items():
+            entries.setdefault(dof, (entry, path))
+    return entries
+
+
+def mapped_dofs(robot: Robot, dofs) -> tuple[str, ...]:
+    """The names in ``dofs`` (recorded DOFs or columns) that a shipped map of ``robot`` drives, in their order."""
+    entries = _shipped_entries(robot)
+    return tuple(d for d in dofs if d in entries)
+
+
+def load_joint_map_for(robot: Robot, dofs) -> JointMap:
+    """The joint map that drives exactly ``dofs``, from every shipped map of ``robot`` (:func:`shipped_map_files`).
+
+    A recording's DOFs may come from several maps (the canonical arm DOFs of ``<robot>.json`` and the columns of
+    a dataset map); each DOF is taken from the first map that names it.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot to drive.
+    dofs : iterable of str
+        The recorded DOFs (e.g. a model's ``joint_names``), in the order of its angle vectors.
+
+    Returns
+    -------
+    JointMap
+        With ``dofs`` in that order.
+
+    Raises
+    ------
+    UnmappedJointsError
+        Some DOFs have no map on this robot: all of them are named, with the shipped map files.
+    RobotError
+        Two of the DOFs drive the same URDF joint (e.g. ``right_shoulder_flexion`` and ``right_shoulder.Y``), or a
+        malformed map file.
+    """
+    dofs = tuple(dofs)
+    entries = _shipped_entries(robot)
+    missing = [d for d in dofs if d not in entries]
+    if missing:
+        files = [p.name for p in shipped_map_files(robot)] or ["(none)"]
+        raise UnmappedJointsError(
+            f"{len(missing)} of the {len(dofs)} recorded joints have no map on robot {robot.name!r}: "
+            f"{', '.join(missing)}; the maps of {robot.name!r} ({', '.join(files)}) drive {len(entries)} others. "
+            "Fit the model with only mapped joints (tfs fit --joints all keeps those), choose another --robot, or "
+            "add the joints to a map")
+    return joint_map_from_dict(robot, {d: entries[d][0] for d in dofs})

@@ -57,6 +57,13 @@ class RobotSpec:
         Gravity in the world frame [m/s^2].
     hand_frames : tuple (right, left)
         Frames at the wrists, used for pushes and the sign checks.
+    regularised_chains : tuple of tuples of joint names
+        Chains of intersecting joints joined by massless links (a ball joint written as three hinges). When the
+        first and last axes align (human.urdf's shoulder Z-X-Y at 90 deg abduction) the joint-space inertia is
+        singular and forward dynamics return NaN. Each joint of such a chain gets an armature (a rotor inertia
+        added to the diagonal of the inertia matrix, ``model.armature``; RNEA and ABA both use it) equal to the
+        smallest principal moment of inertia of the chain's distal body (for the shoulder: the upper arm about its
+        long axis, 0.0027 kg m^2), the inertia the massless links would carry if they were part of that body.
     """
 
     urdf: str
@@ -64,6 +71,7 @@ class RobotSpec:
     gravity: tuple[float, float, float]
     hand_frames: tuple[str, str]
     description: str = ""
+    regularised_chains: tuple[tuple[str, ...], ...] = ()
 
 
 _G_Y = (0.0, -GRAVITY_MPS2, 0.0)
@@ -78,6 +86,7 @@ ROBOTS: dict[str, RobotSpec] = {
         gravity=_G_Y,
         hand_frames=("right_hand", "left_hand"),
         description="human_36dof_ISB_model, 36 revolute joints, 74.7 kg, ISB axes (Y up)",
+        regularised_chains=tuple((f"{s}_shoulder_Z", f"{s}_shoulder_X", f"{s}_shoulder_Y") for s in ("right", "left")),
     ),
     "talos": RobotSpec(
         urdf="talos_data/robots/talos_reduced.urdf",
@@ -256,7 +265,17 @@ def _urdf_root_link(path: Path) -> str:
     return roots[0]
 
 
-def _build(path: Path, name: str, root_link: str | None, gravity, hand_frames=("", "")) -> Robot:
+def _regularise(model: pin.Model, chains) -> None:
+    """Armature on the joints of each chain (:class:`RobotSpec`, ``regularised_chains``); modifies ``model``."""
+    for chain in chains:
+        distal = model.getJointId(chain[-1])
+        armature = float(np.linalg.eigvalsh(model.inertias[distal].inertia)[0])
+        for joint in chain:
+            j = model.getJointId(joint)
+            model.armature[model.joints[j].idx_v] = armature
+
+
+def _build(path: Path, name: str, root_link: str | None, gravity, hand_frames=("", ""), chains=()) -> Robot:
     if not path.is_file():
         raise RobotError(f"URDF file not found: {path}")
     urdf_root = _urdf_root_link(path)
@@ -280,6 +299,7 @@ def _build(path: Path, name: str, root_link: str | None, gravity, hand_frames=("
     if g.shape != (3,) or not np.all(np.isfinite(g)):
         raise RobotError(f"gravity must be a finite 3-vector [m/s^2], got {gravity!r}")
     model.gravity = pin.Motion(np.concatenate([g, np.zeros(3)]))
+    _regularise(model, chains)
     joint_names = tuple(model.names[1:])
     effort = np.array(model.effortLimit, dtype=float)
     effort[(effort <= 0) | (effort > 1e300)] = np.inf
@@ -329,7 +349,7 @@ def load_robot(name_or_urdf: str | Path = "human", *, root_link: str | None = No
         else:
             path = example_robot_data_dir() / spec.urdf
         return _build(path, name_or_urdf, spec.root_link, spec.gravity if gravity is None else gravity,
-                      spec.hand_frames)
+                      spec.hand_frames, spec.regularised_chains)
     path = Path(name_or_urdf)
     if isinstance(name_or_urdf, str) and path.suffix.lower() != ".urdf":
         close = difflib.get_close_matches(name_or_urdf, list(ROBOTS), n=3, cutoff=0.3)

@@ -6,7 +6,7 @@ import argparse
 import sys
 from dataclasses import replace
 
-from ..checks import blame, check_outputs, positive_hz
+from ..checks import CommandError, blame, check_outputs, positive_hz
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -18,7 +18,11 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, help="model file to write (JSON; its folder must exist)")
     p.add_argument("--format", default="auto", choices=["auto", "csv", "ue-adl", "ui-prmd"],
                    help="recording format (default: by file name)")
-    p.add_argument("--joints", default=None, help="comma-separated joint names to keep (default: all)")
+    p.add_argument("--joints", default=None,
+                   help="comma-separated joint names to keep (default: the recording's default joints; for UI-PRMD "
+                        "the four arm DOFs), or 'all': every recorded joint that a joint map of --robot drives")
+    p.add_argument("--robot", default="human",
+                   help="with --joints all: the robot whose joint maps choose the joints (default human)")
     p.add_argument("--unit", default=None, choices=["rad", "deg"], help="angle unit of a CSV file (default rad)")
     p.add_argument("--rate", type=positive_hz, default=None, help="sampling rate [Hz] of a CSV without a time column")
     p.add_argument("--force", action="store_true",
@@ -37,7 +41,10 @@ def run(args) -> int:
     from tfs.replay import relative_rmse, replay
 
     check_outputs([("-o", args.output)], [("RECORDING", args.recording)])
-    joints = None if args.joints is None else [j.strip() for j in args.joints.split(",") if j.strip()]
+    if args.joints is not None and args.joints.strip() == "all":
+        joints = _all_mapped_joints(args)
+    else:
+        joints = None if args.joints is None else [j.strip() for j in args.joints.split(",") if j.strip()]
     rec = load_recording(args.recording, format=args.format, rate_hz=args.rate, unit=args.unit, joints=joints)
     with blame("RECORDING", args.recording):
         kw = {"settings": replace(DEFAULT_FIT, proved_pieces=True)} if args.proved_pieces else {}
@@ -51,3 +58,25 @@ def run(args) -> int:
         print(f"  {name:28s} replay RMSE / range of motion = " + ("(no motion)" if e != e else f"{100 * e:.3f} %")
               + f", {n} parameters")
     return 0
+
+
+def _all_mapped_joints(args) -> list[str]:
+    """``--joints all``: the recorded joints that a shipped joint map of ``--robot`` drives (every column of a
+    UI-PRMD Vicon file, the file's joints otherwise); the others are named on stderr."""
+    from robots.joint_map import mapped_dofs
+    from robots.models import load_robot
+    from tfs.datasets import UI_PRMD_VICON_JOINTS, detect_format, load_recording
+
+    robot = load_robot(args.robot)
+    fmt = detect_format(str(args.recording)) if args.format == "auto" else args.format
+    if fmt == "ui-prmd":
+        names = [f"{j}.{axis}" for j in UI_PRMD_VICON_JOINTS for axis in ("Y", "X", "Z")]
+    else:
+        names = list(load_recording(args.recording, format=args.format, rate_hz=args.rate, unit=args.unit).joint_names)
+    keep = list(mapped_dofs(robot, names))
+    if not keep:
+        raise CommandError(f"--joints all: no joint of RECORDING {args.recording} has a map on robot {robot.name!r} "
+                           f"(its joints: {', '.join(names[:8])}{', ...' if len(names) > 8 else ''})")
+    print(f"--joints all: {len(keep)} of the {len(names)} recorded joints have a map on robot {robot.name!r}; "
+          f"not fitted: {len(names) - len(keep)}", file=sys.stderr)
+    return keep
