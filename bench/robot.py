@@ -2,7 +2,9 @@
 
 On the bundled drinking model, human.urdf (36 joints simulated), 420 Hz computed torque:
 tracking without a push (and which of zero-order hold or plant integration dominates its error), the 80 N wrist
-push (plan bend, recovery, torques), and the real-time factor with 4 and with 36 DOFs driven by the TFS.
+push (plan bend, recovery, torques), and the real-time factor with 4 and with 36 DOFs driven by the TFS;
+``whole_body``: the UI-PRMD exercises m01-m10 with every mapped DOF driven (bench/whole_body.py);
+``--whole-body-only`` prints that key alone.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ from tfs.model import fit_model
 from tfs.params import CONTROL_RATE_HZ
 from tfs.plan_sample import PlanSample
 from tfs.stepper import Stepper
+
+from bench.whole_body import whole_body
 
 
 class _TFSAllJoints:
@@ -50,8 +54,12 @@ class _TFSAllJoints:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
-    ap.parse_args(argv)
+    ap.add_argument("--whole-body-only", action="store_true", help="only the whole_body key (the UI-PRMD exercises)")
+    args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
+    if args.whole_body_only:
+        print(json.dumps({"whole_body": whole_body(load_robot("human"))}))
+        return 0
     model = fit_model(load_recording(bundled()))
     robot = load_robot("human")
     jm = load_joint_map(robot).select(model.joint_names)
@@ -89,6 +97,7 @@ def main(argv=None) -> int:
     all_jm = identity_joint_map(robot)
     qn = robot.neutral()
     out["rtf_36dof_tfs"] = rtf(lambda: _TFSAllJoints(qn, CONTROL_RATE_HZ), all_jm, qn)
+    out["whole_body"] = whole_body(robot)
     print(json.dumps(out, indent=None if True else 2))
     return 0
 

@@ -59,7 +59,7 @@ def run(args) -> int:
 
     from robots.control import ControlSettings, PlantDivergedError, simulate
     from robots.experiment import TFSPlanner
-    from robots.joint_map import load_joint_map
+    from robots.joint_map import load_joint_map_for
     from robots.models import load_robot
     from tfs.params import SERVO_GAINS
     from tfs.io_csv import write_csv
@@ -73,7 +73,8 @@ def run(args) -> int:
             model = model.with_time_scale(args.time_scale)
     robot = load_robot(args.robot, root_link=args.root_link)
     pushes = parse_pushes(args.push, robot)
-    jm = load_joint_map(robot).select(model.joint_names)
+    with blame("MODEL", args.model):
+        jm = load_joint_map_for(robot, model.joint_names)  # unmapped joints: named, before running
     with blame("MODEL", args.model):
         planner = TFSPlanner(model, rate_hz=args.rate, policy=args.policy)
     duration = max([model.duration_s] + [p.t_end_s for p in pushes]) + args.settle
