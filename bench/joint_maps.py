@@ -2,7 +2,7 @@
 
 ``python bench/joint_maps.py --json`` prints one JSON object: per landmark (shoulders, elbows, wrists, hips, knees,
 ankles) the median and worst joint-position error [mm] of human.urdf driven by ``robots/data/joint_maps/
-human_ui_prmd_vicon.json``, over every frame of the s01 files m01-m10 of the episodes not used to choose the map
+human/ui_prmd_vicon.json``, over every frame of the s01 files m01-m10 of the episodes not used to choose the map
 (e01 and e03), after segment-length scaling and per-frame rigid alignment (:mod:`robots.vicon_check`).
 
 ``python bench/joint_maps.py --fit OUT.json`` chooses the map: for each URDF joint, the Vicon column, sign and
@@ -29,7 +29,7 @@ from tfs.datasets import UI_PRMD_VICON_JOINTS, load_ui_prmd
 
 ROOT = Path(__file__).resolve().parents[1]
 VICON = ROOT.parent / "shared" / "data" / "ui-prmd" / "Segmented Movements" / "Vicon"
-MAP_PATH = JOINT_MAP_DIR / "human_ui_prmd_vicon.json"
+MAP_PATH = JOINT_MAP_DIR / "human" / "ui_prmd_vicon.json"
 COLUMNS = tuple(f"{j}.{a}" for j in UI_PRMD_VICON_JOINTS for a in ("Y", "X", "Z"))
 
 # URDF joint -> the Vicon joints whose columns are candidates (by anatomy and by which columns move in the one-joint

@@ -5,7 +5,10 @@ joints are matched by name (Drake orders its coordinates differently), and the g
 robot's (Drake's default is -Z; human.urdf needs -Y). Drake's ``CalcInverseDynamics`` gives
 M(q) qdd + C(q, qd) qd without gravity, and ``CalcGravityGeneralizedForces`` gives tau_g = -g(q), so
 
-    rnea(q, qd, qdd) = CalcInverseDynamics(q, qd, qdd) - CalcGravityGeneralizedForces(q).
+    rnea(q, qd, qdd) = CalcInverseDynamics(q, qd, qdd) - CalcGravityGeneralizedForces(q) + armature * qdd,
+
+the last term being the rotor inertia the robot adds to chains of massless links (``RobotSpec.regularised_chains``;
+the URDF, which Drake reads, has none).
 
 Drake is imported lazily (``pip install drake``); the rest of ``robots`` works without it.
 """
@@ -167,7 +170,7 @@ def compare_inverse_dynamics(robot: Robot, q, qd, qdd) -> InverseDynamicsCompari
     plant.SetPositions(ctx, qq)
     plant.SetVelocities(ctx, vv)
     tau_d = plant.CalcInverseDynamics(ctx, aa, MultibodyForces(plant)) - plant.CalcGravityGeneralizedForces(ctx)
-    tau_drake = tau_d[dm.v_index]
+    tau_drake = tau_d[dm.v_index] + np.asarray(robot.model.armature) * np.asarray(qdd, dtype=float)
     tau_pin = pin.rnea(robot.model, robot.model.createData(), q, qd, qdd)
     return InverseDynamicsComparison(tau_pinocchio=tau_pin, tau_drake=tau_drake,
                                      max_abs_diff_nm=float(np.max(np.abs(tau_pin - tau_drake))),

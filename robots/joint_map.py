@@ -231,10 +231,10 @@ class UnmappedJointsError(RobotError):
 
 
 def shipped_map_files(robot: Robot) -> tuple[Path, ...]:
-    """The shipped maps of ``robot``: ``<name>.json`` (the canonical arm DOFs) then ``<name>_*.json`` (the columns
-    of one dataset each, e.g. ``human_ui_prmd_vicon.json``)."""
+    """The shipped maps of ``robot``: ``<name>.json`` (the canonical arm DOFs) then ``<name>/*.json`` (the columns
+    of one dataset each, e.g. ``human/ui_prmd_vicon.json``)."""
     main = JOINT_MAP_DIR / f"{robot.name}.json"
-    extra = sorted(JOINT_MAP_DIR.glob(f"{robot.name}_*.json"))
+    extra = sorted((JOINT_MAP_DIR / robot.name).glob("*.json"))
     return tuple(([main] if main.is_file() else []) + extra)
 
 

@@ -1,7 +1,7 @@
 """The humanoid performs a whole recorded movement: every recorded joint that a joint map drives, each by its TFS.
 
 A recording's joints are chosen by the robot's shipped joint maps (:func:`robots.joint_map.mapped_dofs`): for a
-UI-PRMD Vicon file, every one of its 117 ``<joint>.<axis>`` columns that ``human_ui_prmd_vicon.json`` maps; for
+UI-PRMD Vicon file, every one of its 117 ``<joint>.<axis>`` columns that ``human/ui_prmd_vicon.json`` maps; for
 any other file, its joints. The model fitted to them (``tfs fit --joints all``) is performed under computed
 torque with every mapped joint driven by its TFS (:class:`robots.experiment.TFSPlanner`, theta_R fed back), the
 other joints holding their zero posture. Measured by ``python bench/robot.py --json`` (key ``whole_body``).
