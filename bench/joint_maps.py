@@ -162,23 +162,35 @@ def write_map(mapping: dict, path: Path, rms_mm: float) -> None:
 
 
 def check(robot, jm, episodes=("e01", "e03")) -> dict:
-    """Median and worst landmark error [mm] per landmark and per file, every frame (module docstring)."""
-    per_file, all_err = {}, []
+    """Median and worst landmark error [mm] per landmark and per file, every frame (module docstring); the same for
+    the robot held at its zero posture (what the angles explain); per DOF, the median error with the DOF's sign
+    flipped about its mean in each file (a sign is confirmed when flipping it makes the error larger)."""
+    per_file, all_err, rest_err, flips = {}, [], [], {d: [] for d in jm.dofs}
     cols = [COLUMNS.index(d) for d in jm.dofs]
     for ep in episodes:
         for a, p in files(ep):
             data = _Data(robot, [(a, p)], every=1)
             model, ang, rec = data.items[0]
-            err = aligned_errors_m(robot_landmarks(model, jm.to_q(ang[:, cols]), data.names), rec)
+            theta = ang[:, cols]
+            err = aligned_errors_m(robot_landmarks(model, jm.to_q(theta), data.names), rec)
             all_err.append(err)
+            rest_err.append(aligned_errors_m(robot_landmarks(model, np.zeros_like(jm.to_q(theta)), data.names), rec))
+            for k, d in enumerate(jm.dofs):
+                flipped = theta.copy()
+                flipped[:, k] = 2 * theta[:, k].mean() - theta[:, k]
+                flips[d].append(aligned_errors_m(robot_landmarks(model, jm.to_q(flipped), data.names), rec))
             per_file[a.name.replace("_angles.txt.gz", "")] = {
                 "median_mm": float(1000 * np.median(err)), "worst_mm": float(1000 * err.max())}
-    err = np.concatenate(all_err)
+    err, rest = np.concatenate(all_err), np.concatenate(rest_err)
     names = tuple(VICON_POSITION_POINTS)
+    base = float(1000 * np.median(err))
     return {"landmarks": {n: {"median_mm": float(1000 * np.median(err[:, i])), "worst_mm": float(1000 * err[:, i].max())}
                           for i, n in enumerate(names)},
-            "all": {"median_mm": float(1000 * np.median(err)), "worst_mm": float(1000 * err.max()),
-                    "frames": int(err.shape[0])},
+            "all": {"median_mm": base, "worst_mm": float(1000 * err.max()), "frames": int(err.shape[0])},
+            "zero_posture": {"median_mm": float(1000 * np.median(rest)), "worst_mm": float(1000 * rest.max())},
+            "sign_flipped_median_mm": {d: float(1000 * np.median(np.concatenate(v))) for d, v in flips.items()},
+            "signs_confirmed": sorted(d for d, v in flips.items() if 1000 * np.median(np.concatenate(v)) > base),
+            "signs_not_confirmed": sorted(d for d, v in flips.items() if 1000 * np.median(np.concatenate(v)) <= base),
             "files": per_file, "mapped_dofs": len(jm)}
 
 
