@@ -108,3 +108,20 @@ def test_shoulder_armature_removes_the_gimbal_lock_singularity(human):
 def test_map_from_dict_rejects_a_joint_driven_twice(human):
     with pytest.raises(ValueError, match="more than one DOF"):
         joint_map_from_dict(human, {"a": {"joint": "right_elbow_Z"}, "b": {"joint": "right_elbow_Z"}})
+
+
+def test_the_m07_arm_passes_the_gimbal_lock_without_diverging(human):
+    """The bundled m07 arm model (canonical DOFs: abduction -> right_shoulder_X) abducts through 90 deg; before the
+    armature the plant diverged at 0.40 s."""
+    import warnings
+
+    from robots.whole_body import perform_whole_body
+    from tfs.model import fit_model
+
+    model = fit_model(load_ui_prmd(bundled("m07_s01_e01_angles.txt.gz")))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the start transient saturates (measured, docs/measurements/robots.md)
+        run = perform_whole_body(model, human, settle_s=0.2)
+    abduction = run.result.q[:, human.joint_index("right_shoulder_X")]
+    assert abduction.min() < np.pi / 2 < abduction.max()
+    assert run.non_finite == 0

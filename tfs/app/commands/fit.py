@@ -61,16 +61,16 @@ def run(args) -> int:
 
 
 def _all_mapped_joints(args) -> list[str]:
-    """``--joints all``: the recorded joints that a shipped joint map of ``--robot`` drives (every column of a
-    UI-PRMD Vicon file, the file's joints otherwise); the others are named on stderr."""
+    """``--joints all``: the recorded joints that a shipped joint map of ``--robot`` drives (among every column of
+    a UI-PRMD file, the file's joints otherwise); how many are left out is said on stderr."""
     from robots.joint_map import mapped_dofs
     from robots.models import load_robot
-    from tfs.datasets import UI_PRMD_VICON_JOINTS, detect_format, load_recording
+    from tfs.datasets import detect_format, load_recording, load_ui_prmd
 
     robot = load_robot(args.robot)
     fmt = detect_format(str(args.recording)) if args.format == "auto" else args.format
-    if fmt == "ui-prmd":
-        names = [f"{j}.{axis}" for j in UI_PRMD_VICON_JOINTS for axis in ("Y", "X", "Z")]
+    if fmt == "ui-prmd":  # every column, named <joint>.<axis> (Vicon or Kinect)
+        names = list(load_ui_prmd(args.recording, all_columns=True).joint_names)
     else:
         names = list(load_recording(args.recording, format=args.format, rate_hz=args.rate, unit=args.unit).joint_names)
     keep = list(mapped_dofs(robot, names))
