@@ -27,7 +27,10 @@ from tfs.params import CONTROL_RATE_HZ
 from tfs.plan_sample import PlanSample
 from tfs.stepper import Stepper
 
-from bench.whole_body import whole_body
+try:
+    from bench.whole_body import whole_body
+except ImportError:  # run as a script without the project root on sys.path: bench/ is sys.path[0]
+    from whole_body import whole_body
 
 
 class _TFSAllJoints:
