@@ -5,7 +5,8 @@ builds a reference from correct demonstrations (and, optionally, incorrect execu
 recordings' default joints or the named ones (a UI-PRMD file gives any column by name: ``--joints ui-prmd``
 is the arm and the thorax, :data:`tfs.datasets.UI_PRMD_TRAINER_JOINTS`). The recording to score is loaded with
 the reference's joints. REFERENCE may also be a ``tfs fit`` model file (a one-demonstration reference). Exit
-status 0 when scored, 1 on a clear refusal.
+status 0 when scored, 1 on a clear refusal. ``tfs compare REFERENCE.json DIR|GLOB|REC... [-o OUT/]`` scores every
+recording, one JSON each (``OUT``, default ``DIR/compare/``), on a Dask cluster (:mod:`tfs.app.batch`).
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from ..batch.cluster import add_cluster_options
+from ..batch.inputs import is_batch
 from ..checks import UsageError, blame, check_outputs
 
 
@@ -31,6 +34,8 @@ def register(subparsers) -> None:
     p.add_argument("--references", type=Path, metavar="DIR", help="references to name the exercise when it is another")
     p.add_argument("--plot", type=Path, metavar="OUT.png", help="write a PNG of the execution over the reference")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("-o", "--output", type=Path, help="for a batch: the folder of the results (default DIR/compare/)")
+    add_cluster_options(p)
     p.set_defaults(func=run)
 
 
@@ -39,6 +44,10 @@ def run(args) -> int:
     from tfs import trainer as T
     from tfs.datasets import UI_PRMD_TRAINER_JOINTS, load_recording, load_recording_for
 
+    if args.make_reference is None and len(args.paths) >= 2 and is_batch(args.paths[1:], args.output):
+        from ..batch.commands import batch_compare
+
+        return batch_compare(args)
     inputs = [("REC", p) for p in args.paths] + [("--incorrect", p) for p in args.incorrect]
     if args.references is not None and args.references.is_dir():
         inputs += [("--references", p) for p in sorted(args.references.glob("*.json"))]

@@ -1,12 +1,15 @@
-"""``tfs fit RECORDING -o MODEL.json``: fit a multi-joint movement model to a recording (:mod:`tfs.model`)."""
+"""``tfs fit RECORDING -o MODEL.json``: fit a multi-joint movement model to a recording (:mod:`tfs.model`).
+
+``tfs fit DIR|GLOB|REC... -o MODELS/``: one model per recording, on a Dask cluster (:mod:`tfs.app.batch`)."""
 
 from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import replace
 
-from ..checks import blame, check_outputs, positive_hz
+from ..batch.cluster import add_cluster_options
+from ..batch.inputs import is_batch
+from ..checks import check_outputs, positive_hz
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -14,8 +17,11 @@ def register(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser("fit", help="fit a movement model to a recording",
                               description="Segment a recording at its zero-velocity points and fit every segment "
                                           "(paper §2.2, §3.4); write the model as JSON.")
-    p.add_argument("recording", help="recording file (our CSV, a UE-ADL .csv or a UI-PRMD .txt[.gz])")
-    p.add_argument("-o", "--output", required=True, help="model file to write (JSON; its folder must exist)")
+    p.add_argument("recording", nargs="+",
+                   help="recording file (our CSV, a UE-ADL .csv or a UI-PRMD .txt[.gz]); several, a folder or a "
+                        "glob make a batch")
+    p.add_argument("-o", "--output", required=True,
+                   help="model file to write (JSON; its folder must exist); for a batch, the models' folder")
     p.add_argument("--format", default="auto", choices=["auto", "csv", "ue-adl", "ui-prmd"],
                    help="recording format (default: by file name)")
     p.add_argument("--joints", default=None, help="comma-separated joint names to keep (default: all)")
@@ -26,23 +32,24 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--proved-pieces", action="store_true",
                    help="keep only pieces proved stable at every hold angle, PD-servoed and under computed torque "
                         "(the checks of tfs verify); costs accuracy and fit time")
+    add_cluster_options(p)
     p.set_defaults(func=run)
     return p
 
 
 def run(args) -> int:
     """Run ``tfs fit`` with its parsed options; returns the exit status (:mod:`tfs.app.commands`)."""
-    from tfs.datasets import load_recording
-    from tfs.model import DEFAULT_FIT, fit_model, parameter_count, save_model
-    from tfs.replay import relative_rmse, replay
+    from tfs.model import parameter_count, save_model
 
+    from ..batch.jobs import fit_recording, fit_settings
+
+    if is_batch(args.recording, args.output):
+        from ..batch.commands import batch_fit
+
+        return batch_fit(args)
+    args.recording = args.recording[0]
     check_outputs([("-o", args.output)], [("RECORDING", args.recording)])
-    joints = None if args.joints is None else [j.strip() for j in args.joints.split(",") if j.strip()]
-    rec = load_recording(args.recording, format=args.format, rate_hz=args.rate, unit=args.unit, joints=joints)
-    with blame("RECORDING", args.recording):
-        kw = {"settings": replace(DEFAULT_FIT, proved_pieces=True)} if args.proved_pieces else {}
-        model = fit_model(rec, source=str(args.recording), force=args.force, **kw)
-        err = relative_rmse(rec.angles_rad, replay(model).theta)
+    model, err = fit_recording(args.recording, fit_settings(args))
     save_model(model, args.output)
     pieces = sum(len(dof) for s in model.segments for dof in s.pieces)
     print(f"{args.output}: {len(model.segments)} segments, {pieces} pieces, {model.n_dofs} DOFs, "

@@ -6,7 +6,8 @@ set, plus the signed-weight counterexample. With a model: exact verdicts for eve
 computed torque with the gains ``tfs simulate`` runs, the unperturbed case through the paper's primitive
 certificate), and which paper-level certificate covers how many pieces; the paper-level rows are not printed as
 verdicts about the model. Exit status 0 when every obligation got its expected verdict (with a model: every
-piece PROVED in every case).
+piece PROVED in every case). ``tfs verify MODELS/|GLOB|M1.json M2.json ... [-o OUT/]``: every model, one JSON of
+certificates each (``OUT``, default ``MODELS/verify/``), on a Dask cluster (:mod:`tfs.app.batch`).
 """
 
 from __future__ import annotations
@@ -15,15 +16,22 @@ import collections
 import json
 from pathlib import Path
 
+from ..batch.cluster import add_cluster_options
+from ..batch.inputs import is_batch
+
 
 def register(subparsers) -> None:
     """Add ``tfs verify`` to the sub-command set (the protocol: :mod:`tfs.app.commands`)."""
     p = subparsers.add_parser("verify", help="check the stability claims (exact proofs, SOS certificates)",
                               description=__doc__.splitlines()[0])
-    p.add_argument("model", nargs="?", type=Path, help="a fitted movement model (JSON) to check piece by piece")
+    p.add_argument("model", nargs="*", type=Path,
+                   help="a fitted movement model (JSON) to check piece by piece; several, a folder or a glob make a "
+                        "batch")
+    p.add_argument("-o", "--output", type=Path, help="for a batch: the folder of the results (default MODELS/verify/)")
     p.add_argument("--params", type=Path, help="TFS parameters as JSON (default: the paper's)")
     p.add_argument("--json", action="store_true", help="print the certificates as JSON instead of a table")
     p.add_argument("--no-tier1", action="store_true", help="skip the stored SOS certificates")
+    add_cluster_options(p)
     p.set_defaults(func=run)
 
 
@@ -80,6 +88,11 @@ def run(args) -> int:
     from tfs.model import load_model
     from tfs.params import PAPER, TFSParams
 
+    if is_batch(args.model, args.output):
+        from ..batch.commands import batch_verify
+
+        return batch_verify(args)
+    args.model = args.model[0] if args.model else None
     # the inputs are read and checked before the proofs run
     model = None if args.model is None else load_model(args.model)
     params = PAPER
