@@ -122,7 +122,8 @@ class DaskRunner:
 
 
 class StepperPlugin:
-    """A Dask worker plugin: the compiled TFS stepper (and the robot modules) loaded once when a worker starts.
+    """A Dask worker plugin: the compiled TFS stepper, the fitting modules (and the robot modules) loaded once when
+    a worker starts.
 
     Parameters
     ----------
@@ -146,6 +147,9 @@ class StepperPlugin:
         worker : distributed.Worker, optional
             The worker (unused).
         """
+        import tfs.datasets  # noqa: F401  (the modules every job imports, loaded before the first task)
+        import tfs.model  # noqa: F401
+        import tfs.replay  # noqa: F401
         from tfs.stepper.compiled import compiled_step
 
         for n in self.n_primitives:
