@@ -21,7 +21,7 @@ from .experiment import RECOVERY_TOLERANCE_RAD, TFSPlanner
 from .joint_map import JointMap
 from .models import Robot
 
-__all__ = ["PushDistribution", "DEFAULT_DISTRIBUTION", "draw_push", "campaign_duration_s", "simulate_run",
+__all__ = ["PushDistribution", "DEFAULT_DISTRIBUTION", "CAMPAIGN_CONTROL", "draw_push", "campaign_duration_s", "simulate_run",
            "push_metrics", "push_to_dict", "push_from_dict", "run_push"]
 
 
@@ -63,6 +63,11 @@ class PushDistribution:
 
 DEFAULT_DISTRIBUTION = PushDistribution()
 """The campaign's distributions unless told otherwise."""
+
+CAMPAIGN_CONTROL = ControlSettings(substeps=8)
+"""The controller of every run: 420 Hz, :data:`tfs.params.SERVO_GAINS`, URDF effort limits and 8 plant substeps
+per period, as ``tfs simulate`` runs by default (the setting for quantitative push responses:
+``docs/measurements/robots.md``)."""
 
 
 def draw_push(seed: int, index: int, *, side: str, movement_s: float,

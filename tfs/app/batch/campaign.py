@@ -30,7 +30,7 @@ def _baseline(model_path: str, model_sha256: str, robot_name: str, duration_s: f
     key = (model_path, model_sha256, robot_name, duration_s)
     if key not in _CACHE:
         from robots.campaign import simulate_run
-        from robots.control import DEFAULT_CONTROL
+        from robots.campaign import CAMPAIGN_CONTROL
         from robots.joint_map import load_joint_map
         from robots.models import load_robot
         from tfs.model import load_model
@@ -38,7 +38,7 @@ def _baseline(model_path: str, model_sha256: str, robot_name: str, duration_s: f
         model = load_model(model_path)
         robot = load_robot(robot_name)
         jm = load_joint_map(robot)
-        free = simulate_run(model, robot, jm, duration_s=duration_s, control=DEFAULT_CONTROL)
+        free = simulate_run(model, robot, jm, duration_s=duration_s, control=CAMPAIGN_CONTROL)
         _CACHE.clear()  # one campaign at a time per worker
         _CACHE[key] = (model, robot, jm, free)
     return _CACHE[key]
@@ -70,13 +70,12 @@ def campaign_job(model_path: str, model_sha256: str, robot_name: str, duration_s
     tuple of (str, dict)
         The run as JSON, and its row (index, push, metrics, the time).
     """
-    from robots.campaign import push_from_dict, run_push
-    from robots.control import DEFAULT_CONTROL
+    from robots.campaign import CAMPAIGN_CONTROL, push_from_dict, run_push
 
     t0 = time.perf_counter()
     model, robot, jm, free = _baseline(model_path, model_sha256, robot_name, duration_s)
     p = push_from_dict(push)
-    metrics = run_push(model, robot, jm, free, p, duration_s=duration_s, control=DEFAULT_CONTROL)
+    metrics = run_push(model, robot, jm, free, p, duration_s=duration_s, control=CAMPAIGN_CONTROL)
     record = {"index": index, "seed": seed, "frame": p.frame, "force_x_n": push["force_n"][0],
               "force_y_n": push["force_n"][1], "force_z_n": push["force_n"][2], "t_start_s": p.t_start_s,
               "t_end_s": p.t_end_s, **metrics}

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..checks import UsageError, count
+from ..checks import UsageError, blame, count, nonnegative_s
 
 
 def register(subparsers) -> None:
@@ -26,7 +26,7 @@ def register(subparsers) -> None:
     p.add_argument("-o", "--output", type=Path, default=None,
                    help="campaign folder, created if its parent exists (default: MODEL's name + '-campaign')")
     p.add_argument("--robot", default="human", help="robot name (default human)")
-    p.add_argument("--settle", type=float, default=1.5,
+    p.add_argument("--settle", type=nonnegative_s, default=1.5,
                    help="seconds simulated after the latest possible release (default 1.5)")
     add_cluster_options(p)
     p.set_defaults(func=run)
@@ -34,7 +34,9 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     """Run ``tfs campaign`` with its parsed options; returns the exit status (:mod:`tfs.app.commands`)."""
-    from robots.campaign import DEFAULT_DISTRIBUTION, campaign_duration_s, draw_push, push_to_dict
+    from robots.campaign import (CAMPAIGN_CONTROL, DEFAULT_DISTRIBUTION, campaign_duration_s, draw_push,
+                                 push_to_dict)
+    from robots.joint_map import load_joint_map
     from robots.models import load_robot
     from tfs.files import ensure_folder
     from tfs.model import load_model
@@ -48,10 +50,10 @@ def run(args) -> int:
 
     if args.seed < 0:
         raise UsageError(f"--seed must be >= 0, got {args.seed}")
-    if not args.settle >= 0 or args.settle != args.settle or args.settle == float("inf"):
-        raise UsageError(f"--settle must be a finite duration >= 0 [s], got {args.settle}")
     model = load_model(args.model)
     robot = load_robot(args.robot)
+    with blame("MODEL", args.model):
+        load_joint_map(robot).select(model.joint_names)  # every DOF of the model has a joint on the robot
     folder = args.output if args.output is not None else args.model.with_name(args.model.stem + "-campaign")
     check_output_folder("-o", folder)
     side = "left" if all(n.startswith("left_") for n in model.joint_names) else "right"
@@ -63,7 +65,8 @@ def run(args) -> int:
     runs = ensure_folder(ensure_folder(folder) / "runs")
     sha = file_sha256(args.model)
     settings = {"model": str(args.model), "model_sha256": sha, "robot": args.robot, "seed": args.seed,
-                "settle_s": args.settle, "duration_s": duration, "distribution": DEFAULT_DISTRIBUTION.to_dict()}
+                "settle_s": args.settle, "duration_s": duration, "plant_substeps": CAMPAIGN_CONTROL.substeps,
+                "distribution": DEFAULT_DISTRIBUTION.to_dict()}
     tasks = []
     for i in range(args.pushes):
         push = push_to_dict(draw_push(args.seed, i, side=side, movement_s=model.duration_s))
