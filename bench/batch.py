@@ -56,14 +56,14 @@ def _cluster(n: int):
 
     import distributed
 
-    from tfs.app.batch.cluster import StepperPlugin, _worker_plugin
+    from tfs.app.batch.cluster import StepperPlugin, worker_plugin
     from tfs.params import PAPER
 
     t0 = time.perf_counter()
     cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                        silence_logs=logging.ERROR)
     client = distributed.Client(cluster)
-    client.register_plugin(_worker_plugin(distributed, StepperPlugin((PAPER.n_primitives,), robots=True)),
+    client.register_plugin(worker_plugin(distributed, StepperPlugin((PAPER.n_primitives,), robots=True)),
                            name="tfs-stepper")
     return cluster, client, time.perf_counter() - t0
 

@@ -18,7 +18,7 @@ import os
 from collections.abc import Callable, Iterator, Sequence
 
 __all__ = ["SerialRunner", "DaskRunner", "StepperPlugin", "require_distributed", "open_runner", "add_cluster_options",
-           "CLUSTER_INSTALL"]
+           "worker_plugin", "CLUSTER_INSTALL"]
 
 CLUSTER_INSTALL = 'pip install "tfs-imitation[cluster]"'
 """The command that installs the optional ``dask[distributed]`` dependency."""
@@ -232,12 +232,24 @@ def open_runner(*, workers: int | None = None, scheduler: str | None = None, ser
                 dashboard_address=None, silence_logs=logging.ERROR))
             client = stack.enter_context(distributed.Client(cluster))
         if plugin is not None:
-            client.register_plugin(_worker_plugin(distributed, plugin), name=plugin.name)
+            client.register_plugin(worker_plugin(distributed, plugin), name=plugin.name)
         yield DaskRunner(client)
 
 
-def _worker_plugin(distributed, plugin: StepperPlugin):
-    """``plugin`` as a ``distributed.WorkerPlugin`` instance."""
+def worker_plugin(distributed, plugin: StepperPlugin):
+    """``plugin`` as a ``distributed.WorkerPlugin`` instance.
+
+    Parameters
+    ----------
+    distributed : module
+        The ``distributed`` module.
+    plugin : StepperPlugin
+        What every worker runs when it starts.
+
+    Returns
+    -------
+    distributed.WorkerPlugin
+    """
 
     class _Plugin(distributed.WorkerPlugin):
         name = plugin.name
