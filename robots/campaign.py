@@ -21,8 +21,8 @@ from .experiment import RECOVERY_TOLERANCE_RAD, TFSPlanner
 from .joint_map import JointMap
 from .models import Robot
 
-__all__ = ["PushDistribution", "DEFAULT_DISTRIBUTION", "CAMPAIGN_CONTROL", "draw_push", "campaign_duration_s", "simulate_run",
-           "push_metrics", "push_to_dict", "push_from_dict", "run_push"]
+__all__ = ["PushDistribution", "DEFAULT_DISTRIBUTION", "CAMPAIGN_CONTROL", "draw_push", "campaign_duration_s",
+           "simulate_run", "push_metrics", "push_to_dict", "push_from_dict", "run_push"]
 
 
 @dataclass(frozen=True)

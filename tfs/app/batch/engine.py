@@ -27,8 +27,8 @@ from pathlib import Path
 
 from tfs.files import atomic_write, refuse_overwriting
 
-__all__ = ["Task", "BatchResult", "fingerprint", "file_sha256", "guarded", "run_batch", "stamp_path", "csv_text", "write_summary",
-           "up_to_date", "SUMMARY_PREFIX"]
+__all__ = ["Task", "BatchResult", "fingerprint", "file_sha256", "guarded", "run_batch", "stamp_path", "csv_text",
+           "write_summary", "up_to_date", "SUMMARY_PREFIX"]
 
 SUMMARY_PREFIX = "_batch-"
 """Summary tables are ``OUT/_batch-COMMAND.csv`` and ``.json``: the leading ``_`` keeps them out of the inputs
