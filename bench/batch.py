@@ -4,7 +4,8 @@
    both datasets are in it) fitted as ``tfs fit DIR -o MODELS/`` does (:func:`tfs.app.batch.jobs.fit_job`
    through :func:`tfs.app.batch.engine.run_batch`): in a plain loop in this process, then on a LocalCluster with 1
    and with 2 worker processes (one thread each); wall times of the batch (the cluster's start-up apart), the
-   speed-up, the per-task overhead of the scheduler against the loop, and whether the three give the same bytes.
+   speed-up, the per-task overhead of the scheduler against the loop, and whether the three give the same bytes;
+   ``cores_obtained`` (the tasks' CPU seconds over the wall time) says how much of the machine the batch got.
 2. The scheduler alone: ``--noop`` tasks that do nothing, on 1 worker and in the loop: the overhead per task.
 3. A campaign of ``--pushes`` runs on the default model (the bundled default recording fitted as ``tfs fit``
    does) on the LocalCluster with 2 workers: wall time, runs per second per worker.
@@ -129,11 +130,13 @@ def main(argv: list[str] | None = None) -> int:
         out[f"cluster_startup_s_{label}_workers"] = startup
     rows = results["loop"].rows
     task_s = [r["task_s"] for r in rows if r["status"] == "ok"]
+    cpu = {k: sum(r.get("task_cpu_s", 0.0) for r in res.rows) for k, res in results.items()}
     out["fit"] = {
         "wall_s_loop": walls["loop"], "wall_s_1_worker": walls["1"], "wall_s_2_workers": walls["2"],
         "speedup_2_vs_1_workers": walls["1"] / walls["2"], "speedup_2_workers_vs_loop": walls["loop"] / walls["2"],
         "overhead_ms_per_task_1_worker_vs_loop": 1e3 * (walls["1"] - walls["loop"]) / len(files),
         "task_s_mean": sum(task_s) / len(task_s), "task_s_max": max(task_s),
+        "task_cpu_s_sum": cpu, "cores_obtained": {k: cpu[k] / walls[k] for k in walls},
         "failed": {k: r.n_failed for k, r in results.items()},
         "failures": [f"{r['input']}: {r['error']}" for r in rows if r["status"] == "failed"][:5],
         "identical_bytes_loop_1_2_workers": _same_outputs(tmp / "fit-loop", tmp / "fit-1")
@@ -184,10 +187,12 @@ def main(argv: list[str] | None = None) -> int:
         stats = json.loads((tmp / "campaign" / "campaign.json").read_text())["stats"]
         batch = json.loads((tmp / "campaign" / "_batch-campaign.json").read_text())
         task = [r["task_s"] for r in batch if r.get("task_s") is not None]
+        cpu = sum(r.get("task_cpu_s", 0.0) for r in batch)
         out["campaign"] = {"pushes": args.pushes, "workers": 2, "exit_status": rc,
                            "wall_s_with_cluster_startup": wall, "runs_per_s": len(runs) / wall,
                            "runs_per_s_per_worker": len(runs) / wall / 2,
-                           "task_s_mean": sum(task) / len(task), "task_s_max": max(task), "stats": stats,
+                           "task_s_mean": sum(task) / len(task), "task_s_max": max(task),
+                           "task_cpu_s_mean": cpu / len(task), "cores_obtained": cpu / wall, "stats": stats,
                            "folder": str(tmp / "campaign")}
     out["load_average_at_end"] = os.getloadavg()
     out["work_folder"] = str(tmp)

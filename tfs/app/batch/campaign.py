@@ -72,7 +72,7 @@ def campaign_job(model_path: str, model_sha256: str, robot_name: str, duration_s
     """
     from robots.campaign import CAMPAIGN_CONTROL, push_from_dict, run_push
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     model, robot, jm, free = _baseline(model_path, model_sha256, robot_name, duration_s)
     p = push_from_dict(push)
     metrics = run_push(model, robot, jm, free, p, duration_s=duration_s, control=CAMPAIGN_CONTROL)
@@ -80,7 +80,8 @@ def campaign_job(model_path: str, model_sha256: str, robot_name: str, duration_s
               "force_y_n": push["force_n"][1], "force_z_n": push["force_n"][2], "t_start_s": p.t_start_s,
               "t_end_s": p.t_end_s, **metrics}
     text = json.dumps(record, indent=1, allow_nan=False) + "\n"
-    return text, {**record, "task_s": round(time.perf_counter() - t0, 4)}
+    return text, {**record, "task_s": round(time.perf_counter() - t0, 4),
+                  "task_cpu_s": round(time.process_time() - c0, 4)}
 
 
 def _values(rows, key) -> np.ndarray:
@@ -162,7 +163,7 @@ def write_campaign_report(rows: list, folder: Path, settings: dict) -> dict:
     """
     from .engine import csv_text
 
-    keep = [{k: v for k, v in r.items() if k not in ("output", "task_s")} for r in rows]
+    keep = [{k: v for k, v in r.items() if k not in ("output", "task_s", "task_cpu_s")} for r in rows]
     atomic_write(folder / "runs.csv", csv_text(keep))
     atomic_write(folder / "runs.json", json.dumps(keep, indent=1, allow_nan=False) + "\n")
     summary = {"settings": settings, "stats": campaign_stats(rows)}

@@ -80,18 +80,19 @@ def fit_job(path: str, settings: dict):
     Returns
     -------
     tuple of (str, dict)
-        The model as ``tfs fit`` writes it; segments, pieces, DOFs, duration, the worst replay error, the time.
+        The model as ``tfs fit`` writes it; segments, pieces, DOFs, duration, the worst replay error, the wall and
+        CPU time of the task [s].
     """
     from tfs.model import model_to_dict
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     model, err = fit_recording(path, settings)
     text = json.dumps(model_to_dict(model), indent=1, allow_nan=False) + "\n"
     moving = [float(e) for e in err if e == e]
     return text, {"segments": len(model.segments), "pieces": sum(len(d) for s in model.segments for d in s.pieces),
                   "dofs": model.n_dofs, "duration_s": round(model.duration_s, 6),
                   "worst_replay_rmse_pct": _finite(100 * max(moving)) if moving else None,
-                  "task_s": round(time.perf_counter() - t0, 4)}
+                  "task_s": round(time.perf_counter() - t0, 4), "task_cpu_s": round(time.process_time() - c0, 4)}
 
 
 def verify_job(path: str, params_dict: dict | None):
