@@ -40,7 +40,7 @@ def _fit_tasks(files, folder: Path):
 
     settings = {"format": "auto", "joints": None, "unit": None, "rate_hz": None, "force": True,
                 "proved_pieces": False}
-    return [Task(str(p), o, fingerprint(file_sha256(p), settings), (str(p), settings))
+    return [Task(str(p), o, fingerprint(file_sha256(p), settings), (str(p), settings), cost=p.stat().st_size)
             for p, o in zip(files, output_paths(files, folder))]
 
 

@@ -83,7 +83,7 @@ def batch_fit(args) -> int:
     inputs = collect_inputs(args.recording, RECORDING_SUFFIXES, what="recording")
     folder = _folder("-o", args.output, Path("."))
     settings = fit_settings(args)
-    tasks = [Task(str(p), o, fingerprint(file_sha256(p), settings), (str(p), settings))
+    tasks = [Task(str(p), o, fingerprint(file_sha256(p), settings), (str(p), settings), cost=p.stat().st_size)
              for p, o in zip(inputs, output_paths(inputs, folder))]
     result = execute("fit", tasks, fit_job, folder, args, plugin=StepperPlugin((PAPER.n_primitives,)))
     return 1 if result.n_failed or any(r["status"] == "not run" for r in result.rows) else 0
@@ -111,7 +111,7 @@ def batch_verify(args) -> int:
     folder = _folder("-o", args.output, (first if first.is_dir() else first.parent) / "verify")
     params = None if args.params is None else load_json(args.params, what="parameter file")
     settings = {"params": params, "tier1": True}
-    tasks = [Task(str(p), o, fingerprint(file_sha256(p), settings), (str(p), params))
+    tasks = [Task(str(p), o, fingerprint(file_sha256(p), settings), (str(p), params), cost=p.stat().st_size)
              for p, o in zip(inputs, output_paths(inputs, folder))]
     result = execute("verify", tasks, verify_job, folder, args)
     not_proved = [r["input"] for r in result.rows if r["status"] in ("ok", "skipped") and not r.get("all_proved")]
@@ -153,7 +153,8 @@ def batch_compare(args) -> int:
         for p in sorted(Path(refs_dir).glob("*.json")):
             ref_hash.update(f"{p.name}:{file_sha256(p)}".encode())
     settings = {"reference_sha256": ref_hash.hexdigest()}
-    tasks = [Task(str(p), o, fingerprint(file_sha256(p), settings), (str(reference), str(p), refs_dir))
+    tasks = [Task(str(p), o, fingerprint(file_sha256(p), settings), (str(reference), str(p), refs_dir),
+                  cost=p.stat().st_size)
              for p, o in zip(inputs, output_paths(inputs, folder))]
     result = execute("compare", tasks, compare_job, folder, args)
     return 1 if result.n_failed or any(r["status"] == "not run" for r in result.rows) else 0

@@ -90,12 +90,16 @@ class Task:
         What the output depends on (:func:`fingerprint`).
     args : tuple
         Arguments of the job function (picklable: they travel to the worker).
+    cost : float
+        A guess of the task's run time in any unit (e.g. the input's size): the costliest tasks are submitted
+        first, so that a long one does not start last and leave the other workers idle at the end.
     """
 
     name: str
     output: Path
     fingerprint: dict
     args: tuple = field(default=())
+    cost: float = 0.0
 
 
 def stamp_path(output: str | os.PathLike[str]) -> Path:
@@ -290,6 +294,7 @@ def run_batch(tasks: Sequence[Task], job: Callable, *, runner, folder: Path, com
             todo.append(i)
         else:
             rows[i] = {**recorded, "status": "skipped", "error": ""}
+    todo.sort(key=lambda i: -tasks[i].cost)  # longest first: the last wave is short (rows keep the tasks' order)
     bar = _Progress(command, len(todo)) if progress and todo else None
     try:
         for k, (status, text, fields) in runner.map_unordered(guarded, [(job, *tasks[i].args) for i in todo]):
