@@ -26,14 +26,15 @@ _MAGIC = ("*", "?", "[")
 
 
 def is_batch(paths: Sequence[str | os.PathLike[str]], output: str | os.PathLike[str] | None = None) -> bool:
-    """Whether a command's inputs make a batch: several, a folder or a glob among them, or ``output`` a folder.
+    """Whether a command's inputs make a batch: several, a folder or a glob among them, or ``output`` ending in ``/``.
 
     Parameters
     ----------
     paths : sequence of path-like
         The inputs as given.
     output : path-like, optional
-        The ``-o`` option (an existing folder, or a name ending with ``/``, asks for a batch).
+        The ``-o`` option: a name ending with ``/`` asks for a batch (a folder named without it, for one input, is
+        refused as before: one recording writes one model file).
 
     Returns
     -------
@@ -43,7 +44,7 @@ def is_batch(paths: Sequence[str | os.PathLike[str]], output: str | os.PathLike[
         return True
     if any(Path(p).is_dir() or any(m in str(p) for m in _MAGIC) for p in paths):
         return True
-    return output is not None and (Path(output).is_dir() or str(output).endswith(os.sep))
+    return output is not None and str(output).endswith(os.sep)  # `-o MODELS/`; `-o FOLDER` stays a one-file error
 
 
 def _wanted(p: Path, suffixes: Sequence[str]) -> bool:
