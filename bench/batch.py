@@ -1,18 +1,21 @@
 """Benchmark: batches and campaigns on a dask.distributed LocalCluster against a plain loop (bench/README.md).
 
+Everything runs through the ``tfs`` command line, in a fresh interpreter each time, and the timings are read from
+the summaries it writes (``_batch-COMMAND.json``: the batch's wall time, the cluster's start-up apart, and per
+task its wall and CPU time).
+
 1. A subset of the arm benchmark set (every ``--every``-th file of :func:`tfs.datasets.arm_recording_files`, so
-   both datasets are in it) fitted as ``tfs fit DIR -o MODELS/`` does (:func:`tfs.app.batch.jobs.fit_job`
-   through :func:`tfs.app.batch.engine.run_batch`): in a plain loop in this process, then on a LocalCluster with 1
-   and with 2 worker processes (one thread each); wall times of the batch (the cluster's start-up apart), the
-   speed-up, the per-task overhead of the scheduler against the loop, and whether the three give the same bytes;
-   ``cores_obtained`` (the tasks' CPU seconds over the wall time) says how much of the machine the batch got.
-2. The scheduler alone: ``--noop`` tasks that do nothing, on 1 worker and in the loop: the overhead per task.
-3. A campaign of ``--pushes`` runs on the default model (the bundled default recording fitted as ``tfs fit``
-   does) on the LocalCluster with 2 workers: wall time, runs per second per worker.
+   both datasets are in it) fitted by ``tfs fit FILES... -o MODELS/``: ``--serial`` (a plain loop), then on a
+   LocalCluster with ``--workers 1`` and ``--workers 2``: wall times, the speed-up, whether the three give the
+   same bytes, ``cores_obtained`` (the tasks' CPU seconds over the wall time: how much of the machine the batch
+   got), and the per-task overhead: (wall - the tasks' own time) / tasks, in the loop (the client's writes) and on
+   1 worker (the client's writes and the scheduler's round trip); their difference is the scheduler's.
+2. ``tfs campaign`` of ``--pushes`` runs on the default model (the bundled default recording fitted by
+   ``tfs fit``) with ``--workers 2``: wall time, runs per second per worker.
 
 Usage::
 
-    python bench/batch.py [--json] [--data ../shared/data] [--every 18] [--pushes 200] [--noop 400]
+    python bench/batch.py [--json] [--data ../shared/data] [--every 18] [--pushes 200]
 """
 
 from __future__ import annotations
@@ -20,63 +23,37 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import pickle
+import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-DEFAULT_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_DATA = ROOT.parent / "shared" / "data"
 
 
-def _noop(x):
-    """A task that does nothing (the scheduler's own cost)."""
-    return "", {"x": x}
-
-
-def _fit_tasks(files, folder: Path):
-    from tfs.app.batch.engine import Task, file_sha256, fingerprint
-    from tfs.app.batch.inputs import output_paths
-
-    settings = {"format": "auto", "joints": None, "unit": None, "rate_hz": None, "force": True,
-                "proved_pieces": False}
-    return [Task(str(p), o, fingerprint(file_sha256(p), settings), (str(p), settings), cost=p.stat().st_size)
-            for p, o in zip(files, output_paths(files, folder))]
-
-
-def _batch(tasks, job, runner, folder, command):
-    from tfs.app.batch.engine import run_batch
-
+def _tfs(*argv) -> tuple[int, float]:
+    """``python -m tfs.app.main ARGV`` in a fresh interpreter: exit status and wall time [s] (progress to stderr)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     t0 = time.perf_counter()
-    res = run_batch(tasks, job, runner=runner, folder=folder, command=command, progress=True)
-    return time.perf_counter() - t0, res
+    code = subprocess.run([sys.executable, "-m", "tfs.app.main", *map(str, argv)], env=env,
+                          stdout=subprocess.DEVNULL).returncode
+    return code, time.perf_counter() - t0
 
 
-def _cluster(n: int):
-    import logging
-
-    import distributed
-
-    from tfs.app.batch.cluster import StepperPlugin, worker_plugin
-    from tfs.params import PAPER
-
-    t0 = time.perf_counter()
-    cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                                       silence_logs=logging.ERROR)
-    client = distributed.Client(cluster)
-    client.register_plugin(worker_plugin(distributed, StepperPlugin((PAPER.n_primitives,), robots=True)),
-                           name="tfs-stepper")
-    return cluster, client, time.perf_counter() - t0
+def _summary(folder: Path, command: str) -> dict:
+    return json.loads((folder / f"_batch-{command}.json").read_text())
 
 
 def _same_outputs(a: Path, b: Path) -> bool:
     names = sorted(p.name for p in a.glob("*.json") if not p.name.startswith("_"))
-    return names == sorted(p.name for p in b.glob("*.json") if not p.name.startswith("_")) and all(
+    return bool(names) and names == sorted(p.name for p in b.glob("*.json") if not p.name.startswith("_")) and all(
         (a / n).read_bytes() == (b / n).read_bytes() for n in names)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the benchmark; one JSON object on stdout with ``--json``.
+    """Run the benchmark; one JSON object on stdout.
 
     Parameters
     ----------
@@ -90,17 +67,13 @@ def main(argv: list[str] | None = None) -> int:
     """
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default=str(DEFAULT_DATA), help="folder with ue-adl/ and ui-prmd/")
-    ap.add_argument("--json", action="store_true", help="print one JSON object only")
+    ap.add_argument("--json", action="store_true", help="print the JSON object on one line")
     ap.add_argument("--every", type=int, default=18, help="every N-th file of the arm benchmark set (1: all)")
     ap.add_argument("--pushes", type=int, default=200, help="runs of the campaign (0: none)")
-    ap.add_argument("--noop", type=int, default=400, help="no-op tasks for the scheduler's overhead")
     args = ap.parse_args(argv)
 
     from tfs import __version__
-    from tfs.app.batch.cluster import DaskRunner, SerialRunner, StepperPlugin
-    from tfs.app.batch.jobs import fit_job
-    from tfs.datasets import arm_recording_files
-    from tfs.params import PAPER
+    from tfs.datasets import arm_recording_files, bundled
 
     all_files = arm_recording_files(args.data)
     files = all_files[:: args.every]
@@ -110,93 +83,52 @@ def main(argv: list[str] | None = None) -> int:
     out: dict = {"tfs_version": __version__, "cpus": os.cpu_count(), "load_average_at_start": os.getloadavg(),
                  "arm_set_files": len(all_files), "fit_subset": {"every": args.every, "files": len(files)}}
     tmp = Path(tempfile.mkdtemp(prefix="tfs-bench-batch-"))
-    StepperPlugin((PAPER.n_primitives,), robots=True).setup()
 
     # 1. the fits: plain loop, 1 worker, 2 workers
-    walls, results = {}, {}
-    for label in ("loop", "1", "2"):
+    fit: dict = {}
+    for label, where in (("loop", ["--serial"]), ("1", ["--workers", "1"]), ("2", ["--workers", "2"])):
         folder = tmp / f"fit-{label}"
-        folder.mkdir()
-        tasks = _fit_tasks(files, folder)
-        if label == "loop":
-            walls[label], results[label] = _batch(tasks, fit_job, SerialRunner(), folder, "fit")
-            continue
-        cluster, client, startup = _cluster(int(label))
-        try:
-            walls[label], results[label] = _batch(tasks, fit_job, DaskRunner(client), folder, "fit")
-        finally:
-            client.close()
-            cluster.close()
-        out[f"cluster_startup_s_{label}_workers"] = startup
-    rows = results["loop"].rows
-    task_s = [r["task_s"] for r in rows if r["status"] == "ok"]
-    cpu = {k: sum(r.get("task_cpu_s", 0.0) for r in res.rows) for k, res in results.items()}
+        code, wall_cli = _tfs("fit", *files, "-o", f"{folder}{os.sep}", "--force", *where)
+        s = _summary(folder, "fit")
+        ok = [r for r in s["rows"] if r["status"] == "ok"]
+        task = sum(r["task_s"] for r in ok)
+        cpu = sum(r["task_cpu_s"] for r in ok)
+        fit[label] = {"exit_status": code, "wall_s": s["wall_s"], "wall_s_command": wall_cli, "ok": len(ok),
+                      "failed": [f"{r['input']}: {r['error']}" for r in s["rows"] if r["status"] != "ok"][:5],
+                      "task_s_sum": task, "task_cpu_s_sum": cpu, "cores_obtained": cpu / s["wall_s"],
+                      "non_task_ms_per_task": 1e3 * (s["wall_s"] - task / int(s["workers"])) / len(files)}
+    loop_rows = _summary(tmp / "fit-loop", "fit")["rows"]
+    sizes = [(tmp / "fit-loop" / Path(r["output"]).name).stat().st_size for r in loop_rows if r["status"] == "ok"]
     out["fit"] = {
-        "wall_s_loop": walls["loop"], "wall_s_1_worker": walls["1"], "wall_s_2_workers": walls["2"],
-        "speedup_2_vs_1_workers": walls["1"] / walls["2"], "speedup_2_workers_vs_loop": walls["loop"] / walls["2"],
-        "overhead_ms_per_task_1_worker_vs_loop": 1e3 * (walls["1"] - walls["loop"]) / len(files),
-        "task_s_mean": sum(task_s) / len(task_s), "task_s_max": max(task_s),
-        "task_cpu_s_sum": cpu, "cores_obtained": {k: cpu[k] / walls[k] for k in walls},
-        "failed": {k: r.n_failed for k, r in results.items()},
-        "failures": [f"{r['input']}: {r['error']}" for r in rows if r["status"] == "failed"][:5],
+        **fit, "speedup_2_vs_1_workers": fit["1"]["wall_s"] / fit["2"]["wall_s"],
+        "speedup_2_workers_vs_loop": fit["loop"]["wall_s"] / fit["2"]["wall_s"],
+        "scheduler_overhead_ms_per_task": fit["1"]["non_task_ms_per_task"] - fit["loop"]["non_task_ms_per_task"],
+        "task_cpu_s_mean_loop": fit["loop"]["task_cpu_s_sum"] / max(1, fit["loop"]["ok"]),
+        "task_cpu_s_max_loop": max(r["task_cpu_s"] for r in loop_rows if r["status"] == "ok"),
         "identical_bytes_loop_1_2_workers": _same_outputs(tmp / "fit-loop", tmp / "fit-1")
         and _same_outputs(tmp / "fit-loop", tmp / "fit-2"),
-        "bytes_to_worker_per_task_mean": sum(len(pickle.dumps((fit_job, *t.args))) for t in
-                                             _fit_tasks(files, tmp)) / len(files),
-        "bytes_from_worker_per_task_mean": sum((tmp / "fit-loop" / Path(r["output"]).name).stat().st_size
-                                               for r in rows if r["status"] == "ok") / len(task_s),
-    }
+        "bytes_from_worker_per_task_mean": sum(sizes) / len(sizes),
+        "input_bytes_per_task_mean": sum(f.stat().st_size for f in files) / len(files)}
 
-    # 2. the scheduler alone
-    from tfs.app.batch.engine import Task
-
-    folder = tmp / "noop"
-    folder.mkdir()
-    noop = [Task(f"noop {i}", folder / f"n{i}.json", {"i": i}, (i,)) for i in range(args.noop)]
-    t_loop, _ = _batch(noop, _noop, SerialRunner(), folder, "noop")
-    for t in noop:
-        for p in (t.output, t.output.with_name(f".{t.output.name}.stamp")):
-            p.unlink()
-    cluster, client, _ = _cluster(1)
-    try:
-        t_dask, _ = _batch(noop, _noop, DaskRunner(client), folder, "noop")
-    finally:
-        client.close()
-        cluster.close()
-    out["scheduler"] = {"noop_tasks": args.noop, "ms_per_task_loop": 1e3 * t_loop / args.noop,
-                        "ms_per_task_1_worker": 1e3 * t_dask / args.noop,
-                        "overhead_ms_per_task": 1e3 * (t_dask - t_loop) / args.noop}
-
-    # 3. the campaign on the default model, 2 workers
+    # 2. the campaign on the default model, 2 workers
     if args.pushes:
-        from tfs.app.main import main as tfs_main
-        from tfs.datasets import bundled
-
         model = tmp / "default.json"
-        with open(os.devnull, "w") as devnull:
-            stdout, sys.stdout = sys.stdout, devnull
-            try:
-                rc = tfs_main(["fit", str(bundled()), "-o", str(model)])
-                t0 = time.perf_counter()
-                rc |= tfs_main(["campaign", str(model), "--pushes", str(args.pushes), "--seed", "0", "-o",
-                                str(tmp / "campaign"), "--workers", "2"])
-                wall = time.perf_counter() - t0
-            finally:
-                sys.stdout = stdout
-        runs = json.loads((tmp / "campaign" / "runs.json").read_text())
+        _tfs("fit", bundled(), "-o", model)
+        code, wall_cli = _tfs("campaign", model, "--pushes", args.pushes, "--seed", 0, "-o", tmp / "campaign",
+                              "--workers", 2)
+        s = _summary(tmp / "campaign", "campaign")
         stats = json.loads((tmp / "campaign" / "campaign.json").read_text())["stats"]
-        batch = json.loads((tmp / "campaign" / "_batch-campaign.json").read_text())
-        task = [r["task_s"] for r in batch if r.get("task_s") is not None]
-        cpu = sum(r.get("task_cpu_s", 0.0) for r in batch)
-        out["campaign"] = {"pushes": args.pushes, "workers": 2, "exit_status": rc,
-                           "wall_s_with_cluster_startup": wall, "runs_per_s": len(runs) / wall,
-                           "runs_per_s_per_worker": len(runs) / wall / 2,
-                           "task_s_mean": sum(task) / len(task), "task_s_max": max(task),
-                           "task_cpu_s_mean": cpu / len(task), "cores_obtained": cpu / wall, "stats": stats,
-                           "folder": str(tmp / "campaign")}
+        rows = [r for r in s["rows"] if r.get("task_s") is not None]
+        cpu = sum(r["task_cpu_s"] for r in rows)
+        out["campaign"] = {"pushes": args.pushes, "workers": 2, "exit_status": code, "wall_s": s["wall_s"],
+                           "wall_s_command": wall_cli, "runs_per_s": len(rows) / s["wall_s"],
+                           "runs_per_s_per_worker": len(rows) / s["wall_s"] / 2,
+                           "task_s_mean": sum(r["task_s"] for r in rows) / len(rows),
+                           "task_s_max": max(r["task_s"] for r in rows), "task_cpu_s_mean": cpu / len(rows),
+                           "cores_obtained": cpu / s["wall_s"], "stats": stats}
     out["load_average_at_end"] = os.getloadavg()
     out["work_folder"] = str(tmp)
-    print(json.dumps(out, indent=1 if not args.json else None, default=str))
+    print(json.dumps(out, indent=None if args.json else 1, default=str))
     return 0
 
 

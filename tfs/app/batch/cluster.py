@@ -85,7 +85,11 @@ class DaskRunner:
     @property
     def workers(self) -> int:
         """Workers the scheduler knows now."""
-        return len(self.client.scheduler_info(n_workers=-1)["workers"]) if self.client else 0
+        try:
+            info = self.client.scheduler_info(n_workers=-1)
+        except TypeError:  # distributed before 2025: every worker is listed
+            info = self.client.scheduler_info()
+        return len(info["workers"])
 
     def map_unordered(self, fn: Callable, argslist: Sequence[tuple]) -> Iterator[tuple[int, object]]:
         """``(k, fn(*argslist[k]))`` as each task completes; a task lost with its workers more often than the

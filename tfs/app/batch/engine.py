@@ -221,8 +221,8 @@ def csv_text(rows: Sequence[dict]) -> str:
     return buf.getvalue()
 
 
-def write_summary(rows: Sequence[dict], folder: Path, command: str) -> tuple[Path, Path]:
-    """Write ``folder/_batch-COMMAND.csv`` and ``.json`` (atomically).
+def write_summary(rows: Sequence[dict], folder: Path, command: str, meta: dict | None = None) -> tuple[Path, Path]:
+    """Write ``folder/_batch-COMMAND.csv`` (the rows) and ``.json`` (``meta`` and the rows), atomically.
 
     Parameters
     ----------
@@ -232,6 +232,8 @@ def write_summary(rows: Sequence[dict], folder: Path, command: str) -> tuple[Pat
         The output folder.
     command : str
         The command's name.
+    meta : dict, optional
+        What the JSON records beside the rows (the wall time, the workers).
 
     Returns
     -------
@@ -240,7 +242,8 @@ def write_summary(rows: Sequence[dict], folder: Path, command: str) -> tuple[Pat
     """
     base = folder / f"{SUMMARY_PREFIX}{command}"
     c = atomic_write(base.with_suffix(".csv"), csv_text(rows))
-    j = atomic_write(base.with_suffix(".json"), json.dumps(list(rows), indent=1, allow_nan=False, default=str) + "\n")
+    doc = {"command": command, **(meta or {}), "rows": list(rows)}
+    j = atomic_write(base.with_suffix(".json"), json.dumps(doc, indent=1, allow_nan=False, default=str) + "\n")
     return c, j
 
 
@@ -314,8 +317,10 @@ def run_batch(tasks: Sequence[Task], job: Callable, *, runner, folder: Path, com
     finally:
         rows = [r if r is not None else {"input": t.name, "output": str(t.output), "status": "not run",
                                          "error": "interrupted"} for r, t in zip(rows, tasks)]
-        csv_path, json_path = write_summary(rows, folder, command)
-    return BatchResult(rows=rows, wall_s=time.perf_counter() - t0, summary_csv=csv_path, summary_json=json_path)
+        wall = time.perf_counter() - t0
+        meta = {"wall_s": wall, "workers": runner.workers, "tasks": len(tasks), "run": len(todo)}
+        csv_path, json_path = write_summary(rows, folder, command, meta)
+    return BatchResult(rows=rows, wall_s=wall, summary_csv=csv_path, summary_json=json_path)
 
 
 def one_line_rows(rows: Iterable[dict]) -> list[str]:
