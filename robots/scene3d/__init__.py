@@ -14,10 +14,11 @@ live
     The scene in a live MeshCat viewer (meshcat-python's server on this machine).
 """
 
+from .live import live_commands, show_live
 from .page import SceneEmbed, ViewUnavailableError, scene_commands, scene_embed, scene_page
 from .scene import FRAME_RATE_HZ, Actor, Arrow, Scene, actor, frame_indices, push_arrow
 from .visuals import NoVisualsError, RobotVisuals, Visual, robot_visuals
 
 __all__ = ["FRAME_RATE_HZ", "Actor", "Arrow", "NoVisualsError", "RobotVisuals", "Scene", "SceneEmbed",
            "ViewUnavailableError", "Visual", "actor", "frame_indices", "push_arrow", "robot_visuals",
-           "scene_commands", "scene_embed", "scene_page"]
+           "live_commands", "scene_commands", "scene_embed", "scene_page", "show_live"]

@@ -33,7 +33,7 @@ __all__ = ["ViewUnavailableError", "SceneEmbed", "scene_commands", "scene_embed"
 
 INSTALL_HINT = 'pip install "tfs-imitation[view]"'
 """What installs the 3D view's optional dependency (meshcat-python, which ships the viewer)."""
-CAMERA_OFFSET_M = (1.9, -1.1, 0.25)
+CAMERA_OFFSET_M = (1.75, -0.8, 0.2)
 """Camera position relative to the point it looks at, in the scene's Z-up frame (front right, X anterior) [m]."""
 JS_ID = "tfs3d-js"
 """Element id of the viewer bundle."""
@@ -197,7 +197,7 @@ def scene_commands(scene: Scene, *, play: bool = False) -> list[dict]:
             {"name": ".visible", "type": "bool", "times": changes, "values": [bool(active[f]) for f in changes]}]}})
     offsets = np.array([a.offset_m for a in scene.actors] or [(0.0, 0.0, 0.0)])[:, :2]
     spread = float(np.max(np.linalg.norm(offsets - offsets.mean(axis=0), axis=1)))
-    target = np.array([centre[0], centre[1], 1.25 * height])
+    target = np.array([centre[0], centre[1], 1.1 * height])
     floor = np.eye(4)
     floor[:3, :3] = _y_onto((0.0, 0.0, 1.0))
     floor[:3, 3] = (centre[0], centre[1], -0.002)
@@ -259,7 +259,7 @@ C.forEach(function(c){ if(c.type==='set_object'){c.object.geometries.forEach(fun
  if(g.data&&g.data.$mesh){g.data=mesh(g.data.$mesh);}});} viewer.handle_command(c); });
 var A=viewer.animator; A.play(); A.pause();
 var pp=document.getElementById('pp'), ts=document.getElementById('ts'), tl=document.getElementById('tl');
-function seek(t){A.seek(t); A.display_progress(t);}
+function seek(t){A.seek(t); A.display_progress(t); ts.value=t;}
 pp.onclick=function(){ if(A.playing){A.pause();} else { if(A.time>=D-1e-3){seek(0);} A.play(); } };
 ts.oninput=function(){ if(A.playing){A.pause();} seek(parseFloat(ts.value)); };
 function tick(){ if(A.playing){ts.value=A.time;} tl.textContent=(+A.time).toFixed(2)+' / '+D.toFixed(2)+' s';

@@ -10,4 +10,5 @@ Every module exposes the same two functions:
     a failure raises, and :func:`tfs.app.main.main` reports it in one line with its exit status.
 """
 
-COMMAND_MODULES = ("fit", "rollout", "info", "simulate", "verify", "demo", "report", "compare", "classify")
+COMMAND_MODULES = ("fit", "rollout", "info", "simulate", "verify", "demo", "report", "compare", "classify",
+                   "view")

@@ -37,7 +37,8 @@ class Section:
     title : str
         The heading.
     items : list
-        ``("p", text)``, ``("table", headers, rows)`` or ``("img", path, caption)``, in the order written.
+        ``("p", text)``, ``("table", headers, rows)``, ``("img", path, caption)`` or ``("html", fragment,
+        caption, assets)`` (HTML only, see :meth:`embed`), in the order written.
     failure : StageFailure or None
         Set when the stage that fills the section failed.
     """
@@ -59,6 +60,27 @@ class Section:
     def image(self, path, caption: str) -> "Section":
         """Append a figure file with its caption and return the section."""
         self.items.append(("img", Path(path), caption))
+        return self
+
+    def embed(self, fragment: str, caption: str, assets=None) -> "Section":
+        """Append an HTML fragment (e.g. an animated 3D view) with its caption and return the section.
+
+        Parameters
+        ----------
+        fragment : str
+            The HTML, written as it is into the HTML report; the Markdown twin names it by its caption.
+        caption : str
+            What it shows.
+        assets : dict of str to str, optional
+            Element id -> HTML block the fragment needs (scripts, data); each id is written once per report,
+            before the first fragment that needs it.
+
+        Returns
+        -------
+        Section
+            This section.
+        """
+        self.items.append(("html", fragment, caption, dict(assets or {})))
         return self
 
 
@@ -129,6 +151,8 @@ class Report:
                     for r in rows:
                         lines.append("| " + " | ".join(str(c).replace("|", "\\|") for c in r) + " |")
                     lines.append("")
+                elif item[0] == "html":
+                    lines += [f"*{item[2]}: an animated view in the HTML report (report.html)*", ""]
                 else:
                     path = item[1]
                     try:
@@ -152,6 +176,7 @@ class Report:
             "<nav><ul>" + "".join(f"<li><a href='#s{i}'>{e(s.title)}</a>{' (FAILED)' if s.failure else ''}</li>"
                                   for i, s in enumerate(self.sections)) + "</ul></nav>",
         ]
+        written: set[str] = set()  # ids of the blocks the fragments share, each written once
         for i, s in enumerate(self.sections):
             parts.append(f"<h2 id='s{i}'>{e(s.title)}</h2>")
             if s.failure is not None:
@@ -164,6 +189,10 @@ class Report:
                     head = "".join(f"<th>{e(str(h))}</th>" for h in item[1])
                     body = "".join("<tr>" + "".join(f"<td>{e(str(c))}</td>" for c in r) + "</tr>" for r in item[2])
                     parts.append(f"<table><tr>{head}</tr>{body}</table>")
+                elif item[0] == "html":
+                    parts += [block for key, block in item[3].items() if key not in written]
+                    written.update(item[3])
+                    parts.append(f"<figure>{item[1]}<figcaption>{e(item[2])}</figcaption></figure>")
                 else:
                     data = base64.b64encode(Path(item[1]).read_bytes()).decode("ascii")
                     parts.append(f"<figure><img alt='{e(item[2])}' src='data:image/png;base64,{data}'>"
