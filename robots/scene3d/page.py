@@ -4,8 +4,8 @@ The viewer is MeshCat's (the ``main.min.js`` bundle that meshcat-python ships, t
 those of its programmatic API (``set_object``, ``set_transform``, ``set_property``, ``set_animation``, see the
 viewer's Readme), written as JSON. A page needs no network and no server: the viewer, the meshes (base64 binary
 STL) and the commands are inline ``<script>`` blocks, and a small script adds a play/pause button, a time
-slider and a legend over the view. ``#t=SECONDS`` in the page's address shows that instant (paused), ``#play``
-starts playing at once.
+slider and a legend over the view. ``#t=SECONDS`` in the page's address (or in the address of the document that
+embeds it) shows that instant, paused; ``#play`` starts playing at once.
 
 meshcat-python's own ``Visualizer.static_html()`` asks a running MeshCat server for the scene and inlines the
 viewer and every object's msgpack blob into one page; it is not used here because a report holds several
@@ -264,7 +264,8 @@ pp.onclick=function(){ if(A.playing){A.pause();} else { if(A.time>=D-1e-3){seek(
 ts.oninput=function(){ if(A.playing){A.pause();} seek(parseFloat(ts.value)); };
 function tick(){ if(A.playing){ts.value=A.time;} tl.textContent=(+A.time).toFixed(2)+' / '+D.toFixed(2)+' s';
  pp.textContent=A.playing?'Pause':'Play'; requestAnimationFrame(tick); }
-var h=location.hash||''; var m=h.match(/t=([0-9.]+)/); if(m){seek(parseFloat(m[1]));}
+var h=location.hash||''; if(!h&&window.parent!==window){try{h=window.parent.location.hash||'';}catch(x){}}
+var m=h.match(/t=([0-9.]+)/); if(m){seek(parseFloat(m[1]));}
 if(h.indexOf('play')>=0){A.play();}
 tick(); document.body.setAttribute('data-ready','1');
 })();

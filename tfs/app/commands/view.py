@@ -1,7 +1,8 @@
 """``tfs view RUN.csv|MODEL.json [--robot NAME|URDF] [--push ...] [--ghost RUN.csv] [-o FILE.html]``.
 
 Shows the humanoid performing a run in 3D (MeshCat): a RUN.csv of ``tfs simulate`` (its ``NAME.real`` columns, or
-``NAME.desired`` with ``--column desired``; a recording in our CSV format works too: its DOF columns), or a
+``NAME.desired`` with ``--column desired``; a recording in our CSV format works too: its DOF columns; on a URDF
+without a shipped joint map the names are its joint names), or a
 movement model (its plan, replayed kinematically). ``--push`` draws a push as an arrow while it acts (a RUN.csv
 does not record its pushes), ``--ghost`` adds another run as a translucent ghost of the moving limbs. With ``-o``
 it writes a self-contained HTML page that plays offline (play/pause, time slider); without, it starts a live
@@ -89,8 +90,8 @@ def _configurations(path: Path, args, robot, jm):
 
 def run(args) -> int:
     """Run ``tfs view`` with its parsed options; returns the exit status (:mod:`tfs.app.commands`)."""
-    from robots.joint_map import load_joint_map
-    from robots.models import load_robot
+    from robots.joint_map import identity_joint_map, load_joint_map
+    from robots.models import RobotError, load_robot
     from robots.scene3d import (FRAME_RATE_HZ, Scene, ViewUnavailableError, actor, frame_indices, push_arrow,
                                 robot_visuals)
     from tfs.files import atomic_write
@@ -106,7 +107,10 @@ def run(args) -> int:
     robot = load_robot(args.robot, root_link=args.root_link)
     pushes = parse_pushes(args.push, robot)
     fps = FRAME_RATE_HZ if args.fps is None else args.fps
-    jm = load_joint_map(robot)
+    try:
+        jm = load_joint_map(robot)
+    except RobotError:  # a URDF without a shipped map: the columns name its joints
+        jm = identity_joint_map(robot)
     q, rate = _configurations(args.input, args, robot, jm)
     visuals = robot_visuals(robot)
     n_frames = frame_indices(q.shape[0], rate, fps).size
