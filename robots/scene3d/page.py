@@ -71,24 +71,17 @@ def _columns(m: np.ndarray) -> list:
     return [round(float(x), 6) for x in np.asarray(m, dtype=float).T.ravel()]
 
 
-def _up_rotation(gravity) -> np.ndarray:
-    """The smallest rotation taking the robot's up axis (against gravity) onto the scene's +Z."""
-    up = -np.asarray(gravity, dtype=float) / np.linalg.norm(gravity)
-    z = np.array([0.0, 0.0, 1.0])
-    axis, c = np.cross(up, z), float(np.dot(up, z))
+def _turn(a, b) -> np.ndarray:
+    """The smallest rotation taking the direction ``a`` onto the direction ``b`` (3x3)."""
+    a = np.asarray(a, dtype=float) / np.linalg.norm(a)
+    b = np.asarray(b, dtype=float) / np.linalg.norm(b)
+    axis, c = np.cross(a, b), float(np.dot(a, b))
     if np.linalg.norm(axis) < 1e-12:
-        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + k + k @ k / (1.0 + c)
-
-
-def _y_onto(direction) -> np.ndarray:
-    """A rotation taking +Y (three.js's cylinder and cone axis) onto ``direction``."""
-    d = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
-    y = np.array([0.0, 1.0, 0.0])
-    axis, c = np.cross(y, d), float(np.dot(y, d))
-    if np.linalg.norm(axis) < 1e-12:
-        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+        if c > 0:
+            return np.eye(3)
+        p = np.cross(a, np.eye(3)[int(np.argmin(np.abs(a)))])  # half a turn about an axis normal to a
+        p /= np.linalg.norm(p)
+        return 2.0 * np.outer(p, p) - np.eye(3)
     k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
     return np.eye(3) + k + k @ k / (1.0 + c)
 
@@ -153,7 +146,7 @@ def scene_commands(scene: Scene, *, play: bool = False) -> list[dict]:
     for a in scene.actors:
         robot = a.visuals.robot
         root = np.eye(4)
-        root[:3, :3] = _up_rotation(robot.gravity)
+        root[:3, :3] = _turn(-np.asarray(robot.gravity, dtype=float), (0.0, 0.0, 1.0))  # up onto +Z
         root[:3, 3] = np.asarray(a.offset_m) + (0.0, 0.0, -a.visuals.floor_m)
         base = f"/meshcat/tfs/{a.key}"
         cmds.append({"type": "set_transform", "path": base, "matrix": _columns(root)})
@@ -178,7 +171,7 @@ def scene_commands(scene: Scene, *, play: bool = False) -> list[dict]:
         node = f"/meshcat/tfs/{arrow.actor}/push{i}"
         head = min(0.08, 0.4 * arrow.length_m)
         turn = np.eye(4)
-        turn[:3, :3] = _y_onto(arrow.direction)
+        turn[:3, :3] = _turn((0.0, 1.0, 0.0), arrow.direction)  # three.js's cylinder axis
         red = _material("", 0xE02020, 1.0)
         shaft_m, head_m = np.eye(4), np.eye(4)
         shaft_m[1, 3] = -head - 0.5 * (arrow.length_m - head)
@@ -199,7 +192,7 @@ def scene_commands(scene: Scene, *, play: bool = False) -> list[dict]:
     spread = float(np.max(np.linalg.norm(offsets - offsets.mean(axis=0), axis=1)))
     target = np.array([centre[0], centre[1], 1.1 * height])
     floor = np.eye(4)
-    floor[:3, :3] = _y_onto((0.0, 0.0, 1.0))
+    floor[:3, :3] = _turn((0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
     floor[:3, 3] = (centre[0], centre[1], -0.002)
     cmds.append(_set_object("/meshcat/tfs/floor", "floor", {"type": "CylinderGeometry", "radiusTop": 1.2 + spread,
                             "radiusBottom": 1.2 + spread, "height": 0.004, "radialSegments": 48},
