@@ -258,7 +258,7 @@ ts.oninput=function(){ if(A.playing){A.pause();} seek(parseFloat(ts.value)); };
 function tick(){ if(A.playing){ts.value=A.time;} tl.textContent=(+A.time).toFixed(2)+' / '+D.toFixed(2)+' s';
  pp.textContent=A.playing?'Pause':'Play'; requestAnimationFrame(tick); }
 var h=location.hash||''; if(!h&&window.parent!==window){try{h=window.parent.location.hash||'';}catch(x){}}
-var m=h.match(/t=([0-9.]+)/); if(m){seek(parseFloat(m[1]));}
+var m=h.match(/t=([0-9.]+)/); seek(m?parseFloat(m[1]):0);
 if(h.indexOf('play')>=0){A.play();}
 tick(); document.body.setAttribute('data-ready','1');
 })();

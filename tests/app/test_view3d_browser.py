@@ -77,3 +77,12 @@ def test_the_scene_renders_and_the_arrow_shows_while_the_push_acts(shots):
 def test_the_animation_advances_when_played(shots):
     start, playing = shots["start"], shots["playing"]
     assert (np.abs(playing - start).max(axis=2) > 30).mean() > 0.002
+
+
+def test_the_first_frame_is_shown_without_an_address_fragment(shots, report_page, tmp_path):
+    from PIL import Image
+
+    rgb = np.asarray(Image.open(screenshot(report_page, tmp_path / "plain.png", size=SIZE)).convert("RGB"))
+    sky = np.flatnonzero(np.mean(rgb[..., 2].astype(float) - rgb[..., 0] > 40, axis=1) > 0.3)
+    plain = rgb[sky[0] + 70:sky[0] + FRAME_HEIGHT - 40].astype(float)
+    assert (np.abs(plain - shots["start"]).max(axis=2) > 30).mean() < 0.001  # the pose at 0 s, no arrow
