@@ -33,7 +33,7 @@ __all__ = ["ViewUnavailableError", "SceneEmbed", "scene_commands", "scene_embed"
 
 INSTALL_HINT = 'pip install "tfs-imitation[view]"'
 """What installs the 3D view's optional dependency (meshcat-python, which ships the viewer)."""
-CAMERA_OFFSET_M = (1.75, -0.8, 0.2)
+CAMERA_OFFSET_M = (1.3, -1.35, 0.2)
 """Camera position relative to the point it looks at, in the scene's Z-up frame (front right, X anterior) [m]."""
 JS_ID = "tfs3d-js"
 """Element id of the viewer bundle."""
@@ -86,10 +86,17 @@ def _turn(a, b) -> np.ndarray:
     return np.eye(3) + k + k @ k / (1.0 + c)
 
 
-def _material(uuid: str, color: int, opacity: float) -> dict:
+def _material(uuid: str, color: int, opacity: float, *, on_top: bool = False) -> dict:
+    """A Phong material; a ghost's (opacity < 1) is drawn a little in front of a surface it coincides with (a
+    uniform tint, not depth fighting); ``on_top``: drawn over everything (a force arrow inside a limb)."""
     ghost = opacity < 1.0
-    return {"uuid": uuid, "type": "MeshPhongMaterial", "color": int(color), "opacity": float(opacity),
-            "transparent": ghost, "depthWrite": not ghost, "side": 2, "shininess": 20}
+    out = {"uuid": uuid, "type": "MeshPhongMaterial", "color": int(color), "opacity": float(opacity),
+           "transparent": ghost, "depthWrite": not (ghost or on_top), "side": 2, "shininess": 20}
+    if ghost:
+        out.update(polygonOffset=True, polygonOffsetFactor=-2.0, polygonOffsetUnits=-2.0)
+    if on_top:
+        out["depthTest"] = False
+    return out
 
 
 def _set_object(path: str, uid: str, geometry: dict, material: dict, matrix) -> dict:
@@ -98,7 +105,8 @@ def _set_object(path: str, uid: str, geometry: dict, material: dict, matrix) -> 
             "object": {"metadata": {"version": 4.5, "type": "Object"}, "geometries": [geometry],
                        "materials": [dict(material, uuid=f"m-{uid}")],
                        "object": {"uuid": f"o-{uid}", "type": "Mesh", "geometry": f"g-{uid}",
-                                  "material": f"m-{uid}", "matrix": _columns(matrix)}}}
+                                  "material": f"m-{uid}", "matrix": _columns(matrix),
+                                  "renderOrder": 10 if material.get("depthTest") is False else 0}}}
 
 
 def _geometry(v) -> dict:
@@ -153,9 +161,8 @@ def scene_commands(scene: Scene, *, play: bool = False) -> list[dict]:
         centre += root[:3, 3] / len(scene.actors)
         height = max(height, -a.visuals.floor_m)
         material = _material("", a.color, a.opacity)
-        for j, pose in sorted(a.poses.items()):
-            if a.moving_only and pose.shape[0] == 1:
-                continue
+        for j in a.drawn_joints():
+            pose = a.poses[j]
             node = f"{base}/j{j}"
             if pose.shape[0] == 1:
                 cmds.append({"type": "set_transform", "path": node, "matrix": _columns(_pose_matrix(pose[0]))})
@@ -172,7 +179,7 @@ def scene_commands(scene: Scene, *, play: bool = False) -> list[dict]:
         head = min(0.08, 0.4 * arrow.length_m)
         turn = np.eye(4)
         turn[:3, :3] = _turn((0.0, 1.0, 0.0), arrow.direction)  # three.js's cylinder axis
-        red = _material("", 0xE02020, 1.0)
+        red = _material("", 0xE02020, 1.0, on_top=True)
         shaft_m, head_m = np.eye(4), np.eye(4)
         shaft_m[1, 3] = -head - 0.5 * (arrow.length_m - head)
         head_m[1, 3] = -0.5 * head

@@ -28,6 +28,9 @@ QUATERNION_DECIMALS = 4
 """Quaternion components are rounded to 10^-4."""
 STILL_TOLERANCE = 1e-6
 """A joint whose pose changes by less than this (m, and quaternion components) over the run is placed once."""
+VISIBLE_MOTION = 0.005
+"""A ghost (``moving_only``) draws the limbs whose pose changes by more than this over the run (5 mm, and about
+0.6 deg as quaternion components): the joints the controller merely holds do not show in it."""
 ARROW_M_PER_N = 0.005
 """Length of a push arrow per newton of force [m/N] (80 N: 0.4 m)."""
 
@@ -54,7 +57,7 @@ class Actor:
     offset_m : tuple of 3 floats
         Where its root stands in the scene (Z up) [m].
     moving_only : bool
-        Draw only the visuals on joints that move (a ghost of the moving limbs).
+        Draw only the visuals on joints that move visibly (:data:`VISIBLE_MOTION`; a ghost of the moving limbs).
     """
 
     key: str
@@ -65,6 +68,17 @@ class Actor:
     opacity: float = 1.0
     offset_m: tuple = (0.0, 0.0, 0.0)
     moving_only: bool = False
+
+    def drawn_joints(self) -> tuple[int, ...]:
+        """The joints whose visuals are drawn: every joint, or those that move visibly (``moving_only``).
+
+        Returns
+        -------
+        tuple of int
+            Joint indices, sorted.
+        """
+        return tuple(j for j, p in sorted(self.poses.items())
+                     if not self.moving_only or np.max(np.abs(p - p[0])) > VISIBLE_MOTION)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

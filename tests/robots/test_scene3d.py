@@ -120,7 +120,8 @@ def test_commands_reference_the_mesh_library_and_animate_the_moving_joints(human
     meshes = [g["data"]["$mesh"] for c in objects for g in c["object"]["geometries"]
               if g["type"] == "_meshfile_geometry"]
     vis = scene.actors[0].visuals
-    ghost_joints = [j for j, p in scene.actors[1].poses.items() if p.shape[0] > 1]
+    ghost_joints = scene.actors[1].drawn_joints()
+    assert set(ghost_joints) == {j for j, p in scene.actors[1].poses.items() if p.shape[0] > 1}
     n_ghost = sum(1 for v in vis.visuals if v.joint in ghost_joints)
     assert len(meshes) == len(vis.visuals) + n_ghost and set(meshes) <= set(vis.meshes)
     (anim,) = [c for c in cmds if c["type"] == "set_animation"]
