@@ -15,6 +15,8 @@ robot_figures
     Figure 6, the joint torques and the key postures of the humanoid (they need :mod:`robots`).
 model_figures
     Figure 5, a fitted model replayed against its recording.
+scenes3d
+    The animated 3D views of the humanoid's runs (:mod:`robots.scene3d`), or why they are missing.
 
 The figures that need only the maths core (Figures 1-3) stay in :mod:`tfs.figures`.
 """

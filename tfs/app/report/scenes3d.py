@@ -125,9 +125,9 @@ def add_trainer_scene(sec, demo) -> None:
         half = 0.5 * _TRAINER_SPACING_M
         scene = Scene(title="Virtual Trainer", fps=FRAME_RATE_HZ, n_frames=n, actors=(
             actor("corrected", "corrected demonstration (TFS plan from the patient's start)", vis, run.q,
-                  rate_hz=run.rate_hz, n_frames=n, color=_COLOR_ROBOT, offset_m=(0.0, half, 0.0)),
+                  rate_hz=run.rate_hz, n_frames=n, color=_COLOR_ROBOT, offset_m=(0.0, -half, 0.0)),
             actor("patient", "the patient's execution (recorded angles)", vis, prun.q, rate_hz=prun.rate_hz,
-                  n_frames=n, color=_COLOR_PATIENT, offset_m=(0.0, -half, 0.0))))
+                  n_frames=n, color=_COLOR_PATIENT, offset_m=(0.0, half, 0.0))))
         return [(scene_embed(scene, "tfs3d-scene-trainer"), "3D: the corrected demonstration (left of the view) "
                  "beside the patient's own execution (right, red), both performed by the humanoid")]
 
