@@ -30,6 +30,7 @@ def register(subparsers) -> None:
     p.add_argument("--quick", action="store_true", help="CI variant: skips the time-indexed comparison run")
     p.add_argument("--force", action="store_true", help="overwrite an existing, non-empty output folder")
     p.add_argument("--recording", type=Path, help="another recording instead of the bundled default")
+    p.add_argument("--no-3d", action="store_true", help="no animated 3D views in the HTML report (5.6 MB smaller)")
     p.set_defaults(func=run)
 
 
@@ -41,7 +42,8 @@ def run(args) -> int:
         args.output = DEFAULT_OUTPUT
         DEFAULT_OUTPUT.parent.mkdir(exist_ok=True)
     check_report_outputs(args.output, [("--recording", args.recording)])
-    failures = run_demo(args.output, settings=DemoSettings(quick=args.quick), force=args.force,
+    settings = DemoSettings(quick=args.quick, view3d=not args.no_3d)
+    failures = run_demo(args.output, settings=settings, force=args.force,
                         recording_path=args.recording).failures
     for f in failures:
         print(f"stage {f.stage!r} failed: {f.error}")

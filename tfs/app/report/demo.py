@@ -58,6 +58,8 @@ class DemoSettings:
         PD gains [1/s^2], [1/s].
     command_line : str
         The command line, for the provenance.
+    view3d : bool
+        Animated 3D views of the humanoid's runs in the HTML report (they need meshcat-python).
     """
 
     quick: bool = False
@@ -69,6 +71,7 @@ class DemoSettings:
     kp: float = SERVO_GAINS.kp_per_s2  # the gains tfs verify checks [1/s^2]
     kd: float = SERVO_GAINS.kd_per_s  # [1/s]
     command_line: str = field(default_factory=lambda: shlex.join(["tfs", *sys.argv[1:]]))
+    view3d: bool = True
 
     def control(self):
         """The controller of the humanoid runs, as :class:`robots.control.ControlSettings`."""

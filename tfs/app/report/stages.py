@@ -253,6 +253,7 @@ def stage_robot(report: Report, figdir: Path, model, settings: DemoSettings) -> 
     pp = plot_postures(robot, post, figdir / "postures.png",
                        title=f"{robot.name}: key postures without (black) and with (red) the push")
     sec.image(pp, "Key postures of the humanoid (front and side views), without and with the push")
-    from .scenes3d import add_push_scenes
+    if settings.view3d:
+        from .scenes3d import add_push_scenes
 
-    add_push_scenes(sec, robot, exp)
+        add_push_scenes(sec, robot, exp)

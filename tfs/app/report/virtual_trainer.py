@@ -192,6 +192,7 @@ def stage_trainer(report, figdir: Path, settings) -> None:
     pa = plot_trainer_angles(demo, figdir / "trainer_angles.png")
     sec.image(pa, "Arm angles: the therapist (grey), the patient (red), the corrected demonstration planned "
                   "(blue dashed) and performed by the humanoid (blue)")
-    from .scenes3d import add_trainer_scene
+    if settings.view3d:
+        from .scenes3d import add_trainer_scene
 
-    add_trainer_scene(sec, demo)
+        add_trainer_scene(sec, demo)
