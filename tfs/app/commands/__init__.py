@@ -11,4 +11,4 @@ Every module exposes the same two functions:
 """
 
 COMMAND_MODULES = ("fit", "rollout", "info", "simulate", "verify", "demo", "report", "compare", "classify",
-                   "campaign")
+                   "campaign", "view")
