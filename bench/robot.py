@@ -3,6 +3,9 @@
 On the bundled drinking model, human.urdf (36 joints simulated), 420 Hz computed torque:
 tracking without a push (and which of zero-order hold or plant integration dominates its error), the 80 N wrist
 push (plan bend, recovery, torques), and the real-time factor with 4 and with 36 DOFs driven by the TFS.
+``mid_movement_push``: every UE-ADL drinking trial of ``--data`` (right and left arm, the matching hand) pushed
+mid-movement (:func:`robots.experiment.mid_movement_push`) under both sub-goal policies, recovery measured
+against the unperturbed run delayed by the policy's delay (:mod:`robots.recovery`).
 """
 
 from __future__ import annotations
@@ -10,12 +13,15 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 
 from robots.control import ControlSettings, simulate
-from robots.experiment import PAPER_PUSH, TFSPlanner, run_model_experiment
+from robots.control import PlantDivergedError
+from robots.experiment import PAPER_PUSH, TFSPlanner, mid_movement_push, run_model_experiment
 from robots.joint_map import identity_joint_map, load_joint_map
 from robots.models import load_robot
 from tfs import PAPER
@@ -47,11 +53,106 @@ class _TFSAllJoints:
         return PlanSample(theta=self.q0 + self.st.theta, theta_dot=thd, theta_ddot=thdd)
 
 
+DEFAULT_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+
+POLICIES = ("timed", "triggered")
+
+
+def drinking_trials(root: Path) -> list[Path]:
+    """Every UE-ADL drinking trial (``ADLnnnD{L,R}k``) under ``root``."""
+    return sorted((root / "ue-adl").glob("ADL*/ADL*D[LR][0-9]angles.csv"))
+
+
+def push_trial(path: Path, robot, joint_map) -> dict:
+    """Both policies on one drinking trial pushed mid-movement: one row of ``mid_movement_push.trials``."""
+    model = fit_model(load_recording(path))
+    side = "left" if all(n.startswith("left_") for n in model.joint_names) else "right"
+    push = mid_movement_push(model, robot.hand_frames[0 if side == "right" else 1])
+    row = {"file": path.name, "push_s": [round(push.t_start_s, 3), round(push.t_end_s, 3)],
+           "switch_s": round(push.t_start_s + (push.t_end_s - push.t_start_s) * 1.6 / 2.5, 3)}
+    indexed_peak = None
+    for policy in POLICIES:
+        try:
+            exp = run_model_experiment(model, robot=robot, joint_map=joint_map, pushes=(push,), policy=policy,
+                                       control=ControlSettings(substeps=8), with_indexed=indexed_peak is None)
+        except PlantDivergedError as exc:
+            row[policy] = {"diverged": str(exc)}
+            continue
+        rec = exp.recovery()
+        jm = joint_map.select(model.joint_names)
+        peak = np.abs(exp.pushed.tau).max(axis=0)
+        if indexed_peak is None:
+            indexed_peak = np.abs(exp.indexed.tau).max(axis=0)
+            ri = exp.recovery("indexed")
+            row["indexed"] = {"worst_deg": float(np.rad2deg(ri.worst_after_window_rad.max())),
+                              "peak_torque_nm": indexed_peak.round(2).tolist()}
+        row[policy] = {
+            "delay_s": round(rec.delay_s, 3), "recovery_s": rec.recovery_s,
+            "worst_deg": float(np.rad2deg(rec.worst_after_window_rad.max())),
+            "worst_dof": model.joint_names[int(np.argmax(rec.worst_after_window_rad))],
+            "rejoined": rec.rejoined, "subgoals": [rec.subgoals_passed, rec.subgoals_remaining],
+            "final_deg": float(np.rad2deg(rec.final_error_rad.max())), "arrived": rec.arrived,
+            "saturated": exp.pushed.saturation.any_saturated, "saturation": exp.pushed.saturation.summary(),
+            "peak_torque_over_limit": float(np.max(peak / exp.pushed.saturation.limit_nm[jm.index])),
+            "peak_torque_over_indexed": float(np.max(peak / np.maximum(indexed_peak, 1e-9))),
+        }
+    return row
+
+
+def mid_movement_summary(rows: list[dict]) -> dict:
+    """The figures of ``mid_movement_push`` per policy over the trials."""
+    out = {}
+    for policy in POLICIES:
+        ok = [r[policy] for r in rows if "delay_s" in r.get(policy, {})]
+        if not ok:
+            out[policy] = {"trials": 0, "diverged": len(rows)}
+            continue
+        worst = np.array([r["worst_deg"] for r in ok])
+        delay = np.array([r["delay_s"] for r in ok])
+        out[policy] = {
+            "trials": len(ok), "diverged": len(rows) - len(ok),
+            "fraction_rejoined_within_1deg_1_5s": float(np.mean([r["rejoined"] for r in ok])),
+            "worst_deg_after_1_5s": {"median": float(np.median(worst)), "max": float(worst.max()),
+                                     "file": [r["file"] for r in rows if r.get(policy) is ok[int(np.argmax(worst))]][0]},
+            "delay_s": {"median": float(np.median(delay)), "max": float(delay.max())},
+            "fraction_final_within_0_5deg": float(np.mean([r["final_deg"] <= 0.5 for r in ok])),
+            "final_deg_max": float(max(r["final_deg"] for r in ok)),
+            "fraction_every_subgoal_passed": float(np.mean([r["subgoals"][0] == r["subgoals"][1] for r in ok])),
+            "saturated_trials": int(sum(r["saturated"] for r in ok)),
+            "peak_torque_over_limit_max": float(max(r["peak_torque_over_limit"] for r in ok)),
+            "peak_torque_over_indexed": {"median": float(np.median([r["peak_torque_over_indexed"] for r in ok])),
+                                         "max": float(max(r["peak_torque_over_indexed"] for r in ok))},
+        }
+    return out
+
+
+def mid_movement_push_bench(root: Path, every: int = 1) -> dict:
+    """``mid_movement_push``: every ``every``-th drinking trial of ``root`` (progress on stderr)."""
+    files = drinking_trials(root)[::every]
+    if not files:
+        raise SystemExit(f"bench/robot.py: error: no UE-ADL drinking trials under {root}/ue-adl; pass --data DIR")
+    robot = load_robot("human")
+    jm = load_joint_map(robot)
+    rows = []
+    t0 = time.perf_counter()
+    for i, path in enumerate(files):
+        rows.append(push_trial(path, robot, jm))
+        sys.stderr.write(f"[robot] mid-movement push {i + 1}/{len(files)} {path.name} "
+                         f"({time.perf_counter() - t0:.0f} s)\n")
+    return {"files": len(files), **mid_movement_summary(rows), "trials": rows}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
-    ap.parse_args(argv)
+    ap.add_argument("--data", type=Path, default=DEFAULT_DATA, help="the datasets (UE-ADL under DIR/ue-adl)")
+    ap.add_argument("--every", type=int, default=1, help="every N-th drinking trial (development subsets)")
+    ap.add_argument("--only-mid-movement", action="store_true", help="the mid-movement push figures alone")
+    args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
+    if args.only_mid_movement:
+        print(json.dumps({"mid_movement_push": mid_movement_push_bench(args.data, args.every)}))
+        return 0
     model = fit_model(load_recording(bundled()))
     robot = load_robot("human")
     jm = load_joint_map(robot).select(model.joint_names)
@@ -89,6 +190,7 @@ def main(argv=None) -> int:
     all_jm = identity_joint_map(robot)
     qn = robot.neutral()
     out["rtf_36dof_tfs"] = rtf(lambda: _TFSAllJoints(qn, CONTROL_RATE_HZ), all_jm, qn)
+    out["mid_movement_push"] = mid_movement_push_bench(args.data, args.every)
     print(json.dumps(out, indent=None if True else 2))
     return 0
 

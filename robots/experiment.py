@@ -10,6 +10,7 @@ Three closed-loop runs of the same movement model on the same robot:
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Callable
 
@@ -20,16 +21,65 @@ from tfs.plan_sample import PlanSample
 from .control import DEFAULT_CONTROL, ControlSettings, Push, SimulationResult, TimeIndexedPlanner, simulate
 from .joint_map import JointMap
 from .models import Robot
+from .recovery import Recovery, measure_recovery
 
 __all__ = ["PushExperiment", "TFSPlanner", "run_push_experiment", "run_model_experiment",
-           "PAPER_PUSH", "parse_push"]
+           "PAPER_PUSH", "PAPER_SWITCH_IN_PUSH_S", "mid_movement_push", "parse_push"]
 
 RECOVERY_TOLERANCE_RAD = np.deg2rad(1.0)
+
+PAPER_FORCE_N = (0.0, -80.0, 0.0)
+"""The paper's push force: 80 N downward (down = -Y on human.urdf) [N]."""
+
+PAPER_SWITCH_IN_PUSH_S = (1.6, 0.9)
+"""Where the paper's sub-goal switch falls in its push (5.0-7.5 s, weights switched at 6.6 s): 1.6 s after the
+onset, 0.9 s before the release [s]."""
 
 
 def PAPER_PUSH(frame: str) -> Push:
     """The paper's push: 80 N downward on ``frame`` from t = 5.0 s to 7.5 s (down = -Y on human.urdf)."""
-    return Push(frame=frame, force_n=(0.0, -80.0, 0.0), t_start_s=5.0, t_end_s=7.5)
+    return Push(frame=frame, force_n=PAPER_FORCE_N, t_start_s=5.0, t_end_s=7.5)
+
+
+def mid_movement_push(model, frame: str, *, force_n=PAPER_FORCE_N) -> Push:
+    """The paper's push placed on a model as the paper placed it on its movement: a sub-goal switch inside.
+
+    The rule: of the model's segment switches (the whole-movement sub-goals, every DOF's new piece), the first
+    switch :math:`s` such that the window :math:`[s - 1.6, s + 0.9]` s (:data:`PAPER_SWITCH_IN_PUSH_S`: the
+    paper's 2.5 s push with its switch at 6.6 s) starts at or after t = 0 and releases before the last segment's
+    switch (so that at least one sub-goal switch remains after the release). When no switch allows the whole
+    window, the window is shrunk about the switch by the largest factor that fits, over the switches (the first on
+    ties). A model of one segment gets the middle of its movement as its ``switch``.
+
+    Parameters
+    ----------
+    model : tfs.model.MovementModel
+        The movement (its segments' start times).
+    frame : str
+        The pushed frame (e.g. the hand of the moving arm).
+    force_n : array-like, shape (3,)
+        The force [N] (default the paper's 80 N downward).
+
+    Returns
+    -------
+    Push
+        The push.
+    """
+    before, after = PAPER_SWITCH_IN_PUSH_S
+    starts = [float(s.t_start_s) for s in model.segments]
+    switches = starts[1:] or [0.5 * float(model.duration_s)]
+    last = starts[-1] if len(starts) > 2 else float(model.duration_s)
+    best_s, best_f = switches[0], -1.0
+    for s in switches:
+        f = min(1.0, s / before, max(0.0, last - s) / after)
+        if f > best_f + 1e-12:
+            best_s, best_f = s, f
+        if f >= 1.0:
+            break
+    f = max(best_f, 0.0)
+    if f <= 0.0:  # the switch is the last one: the window ends at the movement's end
+        f = min(1.0, best_s / before, max(1e-3, float(model.duration_s) - best_s) / after)
+    return Push(frame=frame, force_n=force_n, t_start_s=best_s - f * before, t_end_s=best_s + f * after)
 
 
 def parse_push(text: str) -> Push:
@@ -139,12 +189,21 @@ class PushExperiment:
         The unperturbed plan replayed time-indexed under the pushes (None when not run).
     pushes : tuple of Push
         The pushes.
+    goal_rad : ndarray, shape (n,), optional
+        The movement's final goal [rad] (set by :func:`run_model_experiment`; :meth:`recovery` needs it).
+    subgoal_times_s : tuple of float
+        The unperturbed movement's sub-goal times (its segments' ends) [s].
+    policy : str
+        The sub-goal policy of the TFS runs.
     """
 
     free: SimulationResult
     pushed: SimulationResult
     indexed: SimulationResult | None
     pushes: tuple[Push, ...]
+    goal_rad: np.ndarray | None = None
+    subgoal_times_s: tuple[float, ...] = ()
+    policy: str = "timed"
 
     @property
     def tracking_rms_rad(self) -> np.ndarray:
@@ -168,6 +227,34 @@ class PushExperiment:
         if last == t.size - 1:
             return float("inf")
         return float(t[last + 1] - self.release_s)
+
+    def recovery(self, run: str = "pushed") -> "Recovery":
+        """How ``run`` (``'pushed'`` or ``'indexed'``) rejoins the unperturbed run after the release, allowing the
+        policy's delay (:func:`robots.recovery.measure_recovery`; the time-indexed plan is given no delay).
+
+        Parameters
+        ----------
+        run : str
+            ``'pushed'`` (the TFS plan) or ``'indexed'`` (the time-indexed plan under the same push).
+
+        Returns
+        -------
+        robots.recovery.Recovery
+            The delay, the recovery time, the sub-goals passed and the final error.
+
+        Raises
+        ------
+        ValueError
+            When the experiment has no goal (not made by :func:`run_model_experiment`) or no such run.
+        """
+        if self.goal_rad is None:
+            raise ValueError("this experiment has no movement goal: run it with run_model_experiment")
+        res = {"pushed": self.pushed, "indexed": self.indexed}.get(run)
+        if res is None:
+            raise ValueError(f"no {run!r} run in this experiment (runs: pushed, and indexed when it was run)")
+        return measure_recovery(self.free.time_s, self.free.q_real, res.q_real, release_s=self.release_s,
+                                goal=self.goal_rad, subgoal_times_s=self.subgoal_times_s,
+                                max_delay_s=0.0 if run == "indexed" else None)
 
     @property
     def plan_bend_rad(self) -> float:
@@ -234,7 +321,9 @@ def run_model_experiment(model, *, robot: Robot, joint_map: JointMap, pushes: tu
     """The push experiment for a fitted movement model.
 
     The robot starts at rest in the model's start posture and runs until ``settle_s`` after the later of the
-    movement's end and the last release; the TFS plan is fed the realised angles (:class:`TFSPlanner`).
+    movement's end and the last release (under the ``triggered`` policy, which performs the rest of the movement
+    as much later as the arm was held back, longer by the pushes' total duration); the TFS plan is fed the
+    realised angles (:class:`TFSPlanner`).
 
     Parameters
     ----------
@@ -272,7 +361,11 @@ def run_model_experiment(model, *, robot: Robot, joint_map: JointMap, pushes: tu
         raise ValueError(f"the joint map of {robot.name!r} has no joint for {missing}; it maps {list(joint_map.dofs)}")
     jm = joint_map.select(model.joint_names)
     end = max([model.duration_s] + [p.t_end_s for p in pushes])
+    if policy == "triggered":
+        end += sum(p.t_end_s - p.t_start_s for p in pushes)
     q0 = jm.to_q(np.asarray(model.start, dtype=float), robot.neutral())
-    return run_push_experiment(robot, jm, lambda: TFSPlanner(model, rate_hz=control.rate_hz, policy=policy),
-                               duration_s=end + settle_s, pushes=pushes, control=control, q0=q0,
-                               with_indexed=with_indexed, progress=progress)
+    exp = run_push_experiment(robot, jm, lambda: TFSPlanner(model, rate_hz=control.rate_hz, policy=policy),
+                              duration_s=end + settle_s, pushes=pushes, control=control, q0=q0,
+                              with_indexed=with_indexed, progress=progress)
+    return dataclasses.replace(exp, goal_rad=np.asarray(model.goal, dtype=float),
+                               subgoal_times_s=tuple(float(s.t_end_s) for s in model.segments), policy=policy)
