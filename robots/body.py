@@ -44,11 +44,25 @@ from tfs.files import atomic_write
 
 __all__ = [
     "WATER_DENSITY_KG_M3",
+    "HEIGHT_RANGE_M",
+    "MASS_RANGE_KG",
+    "BMI_RANGE_KG_M2",
     "CylinderLink",
     "body_links",
     "body_urdf",
+    "check_body_size",
+    "parse_body",
     "write_body_urdf",
 ]
+
+HEIGHT_RANGE_M = (0.5, 2.5)
+"""Body heights the anthropometric ratios are used for [m] (a young child to the tallest adults)."""
+
+MASS_RANGE_KG = (10.0, 300.0)
+"""Body masses the ratios are used for [kg]."""
+
+BMI_RANGE_KG_M2 = (10.0, 80.0)
+"""Mass / height^2 a human body has [kg/m^2] (far below the underweight and above the extreme obesity seen)."""
 
 WATER_DENSITY_KG_M3 = 1000.0
 
@@ -122,6 +136,78 @@ def _check_positive(name: str, value: float) -> float:
     if not (math.isfinite(value) and value > 0):
         raise ValueError(f"{name} must be a positive finite number, got {value!r}")
     return value
+
+
+def check_body_size(height_m: float, mass_kg: float) -> tuple[float, float]:
+    """Refuse a body size outside plausible human ranges (:data:`HEIGHT_RANGE_M`, :data:`MASS_RANGE_KG`,
+    :data:`BMI_RANGE_KG_M2`): Winter's ratios describe humans, and a 10 m or 1 kg "patient" is a typo.
+
+    Parameters
+    ----------
+    height_m : float
+        Body height [m].
+    mass_kg : float
+        Body mass [kg].
+
+    Returns
+    -------
+    tuple of float
+        ``(height_m, mass_kg)`` as floats.
+
+    Raises
+    ------
+    ValueError
+        Naming the value, the plausible range and what to do.
+    """
+    H = _check_positive("height_m", height_m)
+    M = _check_positive("mass_kg", mass_kg)
+    lo, hi = HEIGHT_RANGE_M
+    if not lo <= H <= hi:
+        hint = " (a height in centimetres? give metres)" if 50 <= H <= 250 else ""
+        raise ValueError(f"body height {H:g} m is outside the plausible human range {lo:g}-{hi:g} m{hint}")
+    lo, hi = MASS_RANGE_KG
+    if not lo <= M <= hi:
+        raise ValueError(f"body mass {M:g} kg is outside the plausible human range {lo:g}-{hi:g} kg")
+    bmi = M / H**2
+    lo, hi = BMI_RANGE_KG_M2
+    if not lo <= bmi <= hi:
+        raise ValueError(f"body mass {M:g} kg at height {H:g} m gives {bmi:.1f} kg/m^2, outside the plausible human "
+                         f"range {lo:g}-{hi:g} kg/m^2: check the height and the mass")
+    return H, M
+
+
+def parse_body(text: str) -> tuple[float, float]:
+    """A body size from ``height=METRES,mass=KG`` (e.g. ``height=1.75,mass=70``), checked by
+    :func:`check_body_size`.
+
+    Parameters
+    ----------
+    text : str
+        The two values, in either order, comma-separated.
+
+    Returns
+    -------
+    tuple of float
+        ``(height_m, mass_kg)``.
+
+    Raises
+    ------
+    ValueError
+        When the text does not have that form or a value is implausible.
+    """
+    values = {}
+    for part in str(text).split(","):
+        key, sep, value = part.partition("=")
+        key = key.strip().lower()
+        if not sep or key not in ("height", "mass") or key in values:
+            raise ValueError(f"body {text!r}: expected height=METRES,mass=KG, e.g. height=1.75,mass=70")
+        try:
+            values[key] = float(value)
+        except ValueError:
+            raise ValueError(f"body {text!r}: {key} must be a number, got {value.strip()!r}") from None
+    if set(values) != {"height", "mass"}:
+        raise ValueError(f"body {text!r}: give both, height=METRES,mass=KG, e.g. height=1.75,mass=70")
+    return check_body_size(values["height"], values["mass"])
 
 
 def body_links(*, height_m: float = 1.75, mass_kg: float = 75.0,

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from robots.body import WATER_DENSITY_KG_M3, write_body_urdf
+from robots.body import WATER_DENSITY_KG_M3, check_body_size, write_body_urdf
 
 __all__ = [
     "GRAVITY_MPS2",
@@ -355,7 +355,13 @@ def load_body(*, height_m: float = 1.75, mass_kg: float = 75.0, density_kg_m3: f
     -------
     Robot
         The body, fixed at its trunk.
+
+    Raises
+    ------
+    ValueError
+        For a body size outside plausible human ranges (:func:`robots.body.check_body_size`).
     """
+    check_body_size(height_m, mass_kg)
     spec = ROBOTS["cylinder_body"]
     urdf = write_body_urdf(path, height_m=height_m, mass_kg=mass_kg, density_kg_m3=density_kg_m3)
     return _build(urdf, "cylinder_body", spec.root_link, spec.gravity, spec.hand_frames)

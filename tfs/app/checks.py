@@ -73,6 +73,17 @@ def nonnegative_s(text: str) -> float:
     return value
 
 
+def body_size(text: str) -> tuple[float, float]:
+    """A body size ``height=METRES,mass=KG`` (argparse type), plausible for a human
+    (:func:`robots.body.parse_body`): ``(height_m, mass_kg)``."""
+    from robots.body import parse_body
+
+    try:
+        return parse_body(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def count(text: str) -> int:
     """A whole number >= 1 (argparse type)."""
     try:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..checks import check_output_folder, check_outputs
+from ..checks import body_size, check_output_folder, check_outputs
 
 
 OUTPUT_FILES = ("report.html", "report.md", "model.json")
@@ -30,6 +30,9 @@ def register(subparsers) -> None:
     p.add_argument("--quick", action="store_true", help="CI variant: skips the time-indexed comparison run")
     p.add_argument("--force", action="store_true", help="overwrite an existing, non-empty output folder")
     p.add_argument("--recording", type=Path, help="another recording instead of the bundled default")
+    p.add_argument("--body", type=body_size, metavar="height=METRES,mass=KG",
+                   help="perform on the cylinder body scaled to this person (Winter's anthropometry) instead of "
+                        "human.urdf, e.g. height=1.75,mass=70")
     p.set_defaults(func=run)
 
 
@@ -41,7 +44,7 @@ def run(args) -> int:
         args.output = DEFAULT_OUTPUT
         DEFAULT_OUTPUT.parent.mkdir(exist_ok=True)
     check_report_outputs(args.output, [("--recording", args.recording)])
-    failures = run_demo(args.output, settings=DemoSettings(quick=args.quick), force=args.force,
+    failures = run_demo(args.output, settings=DemoSettings(quick=args.quick, body=args.body), force=args.force,
                         recording_path=args.recording).failures
     for f in failures:
         print(f"stage {f.stage!r} failed: {f.error}")

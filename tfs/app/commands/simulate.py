@@ -12,8 +12,8 @@ from pathlib import Path
 
 from tfs.params import CONTROL_RATE_HZ
 
-from ..checks import (CommandError, UsageError, blame, check_outputs, check_samples, count, nonnegative_s, parse_pushes,
-                      positive, positive_hz)
+from ..checks import (CommandError, UsageError, blame, body_size, check_outputs, check_samples, count, nonnegative_s,
+                      parse_pushes, positive, positive_hz)
 
 MAX_CONTROL_TICKS = 1_000_000
 """Most control periods one simulation runs (40 min at 420 Hz; the state history alone is ~0.6 GB)."""
@@ -30,6 +30,9 @@ def register(subparsers) -> None:
     p.add_argument("-o", "--output", type=Path, required=True, help="RUN.csv to write")
     p.add_argument("--robot", default="human", help="robot name (human, g1, cylinder_body, ...) or a URDF path")
     p.add_argument("--root-link", help="for a URDF path: the link fixed to the world")
+    p.add_argument("--body", type=body_size, metavar="height=METRES,mass=KG",
+                   help="the cylinder body scaled to this person (Winter's anthropometry, 29 hinges) instead of "
+                        "--robot, e.g. height=1.75,mass=70")
     p.add_argument("--push", action="append", default=[], metavar="FRAME:NEWTONS:DIRECTION:T0-T1",
                    help="external force, e.g. right_hand:80:-y:5.0-7.5 (repeatable)")
     p.add_argument("--policy", choices=("timed", "triggered"), default="timed", help="subgoal policy (default timed)")
@@ -60,7 +63,7 @@ def run(args) -> int:
     from robots.control import ControlSettings, PlantDivergedError, simulate
     from robots.experiment import TFSPlanner
     from robots.joint_map import load_joint_map
-    from robots.models import load_robot
+    from robots.models import load_body, load_robot
     from tfs.params import SERVO_GAINS
     from tfs.io_csv import write_csv
     from tfs.model import load_model
@@ -71,7 +74,12 @@ def run(args) -> int:
     if args.time_scale != 1.0:
         with blame("MODEL", args.model):
             model = model.with_time_scale(args.time_scale)
-    robot = load_robot(args.robot, root_link=args.root_link)
+    if args.body is not None:
+        if args.robot != "human" or args.root_link is not None:
+            raise UsageError("--body builds the cylinder body: give either --body or --robot/--root-link")
+        robot = load_body(height_m=args.body[0], mass_kg=args.body[1])
+    else:
+        robot = load_robot(args.robot, root_link=args.root_link)
     pushes = parse_pushes(args.push, robot)
     jm = load_joint_map(robot).select(model.joint_names)
     with blame("MODEL", args.model):

@@ -25,9 +25,8 @@ from .stages import stage_figure2, stage_model, stage_paper_figures, stage_proof
 __all__ = ["DemoSettings", "ReportRun", "run_demo", "run_report", "OutputExistsError"]
 
 DEFAULT_TIME_SCALE = 1.0
-"""The demo performs the exercise at its recorded speed: the paper's push window (5.0-7.5 s) then covers the end
-of the recorded drinking trial's last phase (hand home) and the final hold. Slower, the push falls mid-movement and
-the timed policy rejoins the unperturbed run only when the plan's pieces converge to their common sub-goal
+"""The demo performs the exercise at its recorded speed; the push is placed over one of its segment switches
+(:func:`robots.experiment.mid_movement_push`), as the paper's 5.0-7.5 s push was over its switch at 6.6 s
 (measurements: ``docs/measurements/robots.md``)."""
 
 
@@ -46,6 +45,9 @@ class DemoSettings:
         CI variant: no time-indexed comparison run.
     robot : str
         Robot name or URDF path.
+    body : tuple of float, optional
+        ``(height_m, mass_kg)``: the cylinder body of :mod:`robots.body` scaled to that person instead of
+        ``robot``.
     pushes : tuple of robots.control.Push, optional
         The pushes; None: the paper's 80 N on the wrist.
     time_scale : float
@@ -62,6 +64,7 @@ class DemoSettings:
 
     quick: bool = False
     robot: str = "human"
+    body: tuple | None = None
     pushes: tuple | None = None
     time_scale: float = DEFAULT_TIME_SCALE
     rate_hz: float = CONTROL_RATE_HZ
@@ -69,6 +72,20 @@ class DemoSettings:
     kp: float = SERVO_GAINS.kp_per_s2  # the gains tfs verify checks [1/s^2]
     kd: float = SERVO_GAINS.kd_per_s  # [1/s]
     command_line: str = field(default_factory=lambda: shlex.join(["tfs", *sys.argv[1:]]))
+
+    def load_robot(self):
+        """The humanoid of the runs: ``body`` when given, else ``robot``.
+
+        Returns
+        -------
+        robots.models.Robot
+            The robot, fixed at its root.
+        """
+        from robots.models import load_body, load_robot
+
+        if self.body is not None:
+            return load_body(height_m=self.body[0], mass_kg=self.body[1])
+        return load_robot(self.robot)
 
     def control(self):
         """The controller of the humanoid runs, as :class:`robots.control.ControlSettings`."""

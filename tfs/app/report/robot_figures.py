@@ -104,7 +104,8 @@ def plot_postures(robot: Robot, postures: dict[str, list[tuple[float, np.ndarray
     return save_figure(fig, path, dpi=90)
 
 
-def plot_figure6(exp: PushExperiment, path: str | Path, *, title: str = "") -> Path:
+def plot_figure6(exp: PushExperiment, path: str | Path, *, title: str = "", triggered: PushExperiment | None = None,
+                 switches_s=()) -> Path:
     """Figure 6: real, planned and adapted trajectories of the driven DOFs with and without the push, and torques.
 
     Parameters
@@ -115,6 +116,10 @@ def plot_figure6(exp: PushExperiment, path: str | Path, *, title: str = "") -> P
         The PNG to write.
     title : str
         Figure title (default: the paper's caption).
+    triggered : PushExperiment, optional
+        The same push under the triggered sub-goal policy (its real trajectory is drawn too).
+    switches_s : sequence of float
+        Sub-goal switch times to mark [s].
 
     Returns
     -------
@@ -126,9 +131,17 @@ def plot_figure6(exp: PushExperiment, path: str | Path, *, title: str = "") -> P
     n = len(dofs)
     fig, axes = plt.subplots(n + 1, 1, figsize=(8, 2.0 * (n + 1)), sharex=True)
     t = exp.free.time_s
+    if triggered is not None:  # its run is longer: the unperturbed run holds its final posture
+        for ax in axes:
+            ax.set_xlim(0.0, float(triggered.pushed.time_s[-1]))
     for k, ax in enumerate(axes[:n]):
         for p in exp.pushes:
             ax.axvspan(p.t_start_s, p.t_end_s, color="orange", alpha=0.2)
+        for s in switches_s:
+            ax.axvline(s, color="k", lw=0.6, ls=":")
+        if triggered is not None:
+            ax.plot(triggered.pushed.time_s, np.rad2deg(triggered.pushed.q_real[:, k]), color="g", lw=1.0,
+                    label="real (push, triggered)")
         ax.plot(t, np.rad2deg(exp.free.q_desired[:, k]), "k--", lw=1, label="plan (no push)")
         ax.plot(t, np.rad2deg(exp.pushed.q_desired[:, k]), "b", lw=1.2, label="adapted plan (push)")
         ax.plot(t, np.rad2deg(exp.pushed.q_real[:, k]), "r", lw=1.2, label="real (push)")

@@ -198,50 +198,65 @@ def _figure5(model, rec, path: Path) -> Path:
 
 def stage_robot(report: Report, figdir: Path, model, settings: DemoSettings) -> None:
     """The humanoid performs the model without and with the push (Figure 6, torques, key postures)."""
-    from robots.experiment import PAPER_PUSH, run_model_experiment
+    from robots.experiment import run_model_experiment
     from robots.joint_map import load_joint_map
-    from robots.models import load_robot
+    from .figure6 import POLICY_HEADERS, default_push, policy_rows, release_jump, segment_switches_in
     from .robot_figures import plot_figure6, plot_postures, plot_torques
 
     sec = report.section("The humanoid: computed-torque control at 420 Hz, and the push (Figure 6)")
 
     def work():
-        robot = load_robot(settings.robot)
+        robot = settings.load_robot()
         jm = load_joint_map(robot)
         slow = model.with_time_scale(settings.time_scale) if settings.time_scale != 1.0 else model
-        pushes = settings.pushes
-        if pushes is None:
-            side = "left" if all(n.startswith("left_") for n in model.joint_names) else "right"
-            pushes = (PAPER_PUSH(robot.hand_frames[0 if side == "right" else 1]),)
-        exp = run_model_experiment(slow, robot=robot, joint_map=jm, pushes=tuple(pushes), control=settings.control(),
-                                   with_indexed=not settings.quick)
-        return robot, jm, slow, exp
+        pushes = settings.pushes if settings.pushes is not None else (default_push(slow, robot),)
+        held = sum(p.t_end_s - p.t_start_s for p in pushes)  # the triggered run lasts as much longer: the same span
+        exps = {policy: run_model_experiment(slow, robot=robot, joint_map=jm, pushes=tuple(pushes),
+                                             control=settings.control(), policy=policy,
+                                             settle_s=1.5 + (held if policy == "timed" else 0.0),
+                                             with_indexed=policy == "timed" and not settings.quick)
+                for policy in ("timed", "triggered")}
+        return robot, jm, slow, exps
 
     res, fail = run_stage("simulate", work)
     if fail:
         sec.failure = fail
         return
-    robot, jm, slow, exp = res
+    robot, jm, slow, exps = res
+    exp = exps["timed"]
     push = exp.pushes[0]
     rms_deg = np.rad2deg(exp.tracking_rms_rad)
-    rec_t = exp.recovery_time_s()
+    switches = segment_switches_in(slow, push)
     sec.text(f"Robot {robot.name} ({robot.nv} joints, {robot.mass_kg:.1f} kg), fixed at the hip; the exercise "
              f"performed {settings.time_scale:g}x slower than recorded ({slow.duration_s:.1f} s), computed torque "
              f"(RNEA) at {settings.rate_hz:g} Hz with zero-order hold, plant integrated with ABA "
              f"({settings.plant_substeps} semi-implicit Euler substeps per period), PD gains Kp = {settings.kp:g} "
              f"1/s^2, Kd = {settings.kd:g} 1/s. Push: "
              f"{np.linalg.norm(push.force_n):g} N along {np.round(np.asarray(push.force_n) / np.linalg.norm(push.force_n), 3).tolist()} "
-             f"on {push.frame} from {push.t_start_s:g} to {push.t_end_s:g} s.")
+             f"on {push.frame} from {push.t_start_s:.2f} to {push.t_end_s:.2f} s"
+             + (" (placed as the paper placed its push: the movement's segment switch at "
+                f"{', '.join(f'{t:.2f}' for t in switches)} s falls 1.6 s after the onset, 0.9 s before the release; "
+                "robots.experiment.mid_movement_push)" if settings.pushes is None else "")
+             + (f"; sub-goal switches inside the push: {', '.join(f'{t:.2f}' for t in switches)} s" if switches
+                and settings.pushes is not None else "") + ".")
     rows = [[d, f"{r:.4f}"] for d, r in zip(exp.free.dofs, rms_deg)]
     sec.table(["DOF", "tracking RMS without push [deg]"], rows)
+    deflection, plan_step, real_step = release_jump(exp)
     sec.text(f"With the push the plan bends by up to {np.rad2deg(exp.plan_bend_rad):.1f} deg (the TFS waits for "
-             f"the arm); every DOF is back within 1 deg of the unperturbed run "
-             f"{rec_t:.2f} s after release. Peak |torque| / effort limit over every joint: "
-             f"{exp.peak_torque_ratio():.2f}. Saturation: {exp.pushed.saturation.summary()}. "
-             f"Real-time factor of the pushed run: {exp.pushed.real_time_factor:.0f}x.")
-    p6 = plot_figure6(exp, figdir / "figure6.png")
-    sec.image(p6, "Figure 6: planned (dashed), adapted plan (blue) and real (red) trajectories with the push; "
-                  "grey: the same push with a time-indexed plan; bottom: joint torques")
+             "the arm). Both sub-goal policies: `timed` switches every piece at its recorded time, `triggered` hands "
+             "over only once the arm tracks the plan again, so it performs the rest of the movement later. "
+             "Recovery is measured against the unperturbed run delayed by the policy's delay (the shift that best "
+             "explains the pushed run after the release, robots.recovery): within 1 deg of it within 1.5 s, every "
+             "remaining sub-goal passed, the final posture within 0.5 deg of the goal. At the release the arm "
+             f"springs back to the plan: the servo held it {np.rad2deg(deflection):.1f} deg off the plan under the "
+             f"load, while the plan moves at most {np.rad2deg(plan_step):.2f} deg per control period (the real arm "
+             f"{np.rad2deg(real_step):.2f} deg). Real-time factor of the pushed run: "
+             f"{exp.pushed.real_time_factor:.0f}x.")
+    sec.table(POLICY_HEADERS, policy_rows(exps))
+    p6 = plot_figure6(exp, figdir / "figure6.png", triggered=exps["triggered"], switches_s=switches)
+    sec.image(p6, "Figure 6: planned (dashed), adapted plan (blue) and real (red) trajectories with the push, "
+                  "timed policy; green: real with the triggered policy; grey: the same push with a time-indexed "
+                  "plan; vertical lines: the sub-goal switches inside the push; bottom: joint torques (timed)")
     ptq = plot_torques(exp, jm, figdir / "torques.png")
     sec.image(ptq, "Joint torques of the driven DOFs with their URDF effort limits (dashed)")
     times = [t for t in (0.0, push.t_start_s + 0.5 * (push.t_end_s - push.t_start_s), push.t_end_s,
