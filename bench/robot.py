@@ -29,6 +29,7 @@ from tfs.datasets import bundled, load_recording
 from tfs.model import fit_model
 from tfs.params import CONTROL_RATE_HZ
 from tfs.plan_sample import PlanSample
+from tfs.rejoin import DEFAULT_REJOIN_RATE_PER_S
 from tfs.stepper import Stepper
 
 
@@ -63,7 +64,7 @@ def drinking_trials(root: Path) -> list[Path]:
     return sorted((root / "ue-adl").glob("ADL*/ADL*D[LR][0-9]angles.csv"))
 
 
-def push_trial(path: Path, robot, joint_map) -> dict:
+def push_trial(path: Path, robot, joint_map, rejoin=DEFAULT_REJOIN_RATE_PER_S) -> dict:
     """Both policies on one drinking trial pushed mid-movement: one row of ``mid_movement_push.trials``."""
     model = fit_model(load_recording(path))
     side = "left" if all(n.startswith("left_") for n in model.joint_names) else "right"
@@ -74,7 +75,8 @@ def push_trial(path: Path, robot, joint_map) -> dict:
     for policy in POLICIES:
         try:
             exp = run_model_experiment(model, robot=robot, joint_map=joint_map, pushes=(push,), policy=policy,
-                                       control=ControlSettings(substeps=8), with_indexed=indexed_peak is None)
+                                       control=ControlSettings(substeps=8), with_indexed=indexed_peak is None,
+                                       rejoin_rate_per_s=rejoin)
         except PlantDivergedError as exc:
             row[policy] = {"diverged": str(exc)}
             continue
@@ -126,7 +128,7 @@ def mid_movement_summary(rows: list[dict]) -> dict:
     return out
 
 
-def mid_movement_push_bench(root: Path, every: int = 1) -> dict:
+def mid_movement_push_bench(root: Path, every: int = 1, rejoin=DEFAULT_REJOIN_RATE_PER_S) -> dict:
     """``mid_movement_push``: every ``every``-th drinking trial of ``root`` (progress on stderr)."""
     files = drinking_trials(root)[::every]
     if not files:
@@ -136,7 +138,7 @@ def mid_movement_push_bench(root: Path, every: int = 1) -> dict:
     rows = []
     t0 = time.perf_counter()
     for i, path in enumerate(files):
-        rows.append(push_trial(path, robot, jm))
+        rows.append(push_trial(path, robot, jm, rejoin))
         sys.stderr.write(f"[robot] mid-movement push {i + 1}/{len(files)} {path.name} "
                          f"({time.perf_counter() - t0:.0f} s)\n")
     return {"files": len(files), **mid_movement_summary(rows), "trials": rows}
@@ -148,10 +150,12 @@ def main(argv=None) -> int:
     ap.add_argument("--data", type=Path, default=DEFAULT_DATA, help="the datasets (UE-ADL under DIR/ue-adl)")
     ap.add_argument("--every", type=int, default=1, help="every N-th drinking trial (development subsets)")
     ap.add_argument("--only-mid-movement", action="store_true", help="the mid-movement push figures alone")
+    ap.add_argument("--no-rejoin", action="store_true", help="switches from the plan's state (no re-anchoring)")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
     if args.only_mid_movement:
-        print(json.dumps({"mid_movement_push": mid_movement_push_bench(args.data, args.every)}))
+        rejoin = None if args.no_rejoin else DEFAULT_REJOIN_RATE_PER_S
+        print(json.dumps({"mid_movement_push": mid_movement_push_bench(args.data, args.every, rejoin)}))
         return 0
     model = fit_model(load_recording(bundled()))
     robot = load_robot("human")

@@ -17,6 +17,7 @@ from typing import Callable
 import numpy as np
 
 from tfs.plan_sample import PlanSample
+from tfs.rejoin import DEFAULT_REJOIN_RATE_PER_S
 
 from .control import DEFAULT_CONTROL, ControlSettings, Push, SimulationResult, TimeIndexedPlanner, simulate
 from .joint_map import JointMap
@@ -153,12 +154,15 @@ class TFSPlanner:
         Control rate [Hz]; the plan is sampled once per period.
     policy : str
         Sub-goal policy, ``'timed'`` or ``'triggered'`` (:class:`tfs.replay.Planner`).
+    rejoin_rate_per_s : float, optional
+        Re-anchored switches (:mod:`tfs.rejoin`) at this rate [1/s]; None: switches from the plan's state.
     """
 
-    def __init__(self, model, *, rate_hz: float, policy: str = "timed") -> None:
+    def __init__(self, model, *, rate_hz: float, policy: str = "timed", rejoin_rate_per_s: float | None = None
+                 ) -> None:
         from tfs.replay import Planner
 
-        self._planner = Planner(model, rate_hz=rate_hz, policy=policy)
+        self._planner = Planner(model, rate_hz=rate_hz, policy=policy, rejoin_rate_per_s=rejoin_rate_per_s)
         self.rate_hz = self._planner.rate_hz
         self._theta_dot = self._planner.theta_dot
 
@@ -317,7 +321,8 @@ def run_push_experiment(robot: Robot, joint_map: JointMap, make_planner: Callabl
 
 def run_model_experiment(model, *, robot: Robot, joint_map: JointMap, pushes: tuple[Push, ...],
                          control: ControlSettings = DEFAULT_CONTROL, policy: str = "timed", settle_s: float = 1.5,
-                         with_indexed: bool = True, progress=None) -> PushExperiment:
+                         with_indexed: bool = True, progress=None,
+                         rejoin_rate_per_s: float | None = DEFAULT_REJOIN_RATE_PER_S) -> PushExperiment:
     """The push experiment for a fitted movement model.
 
     The robot starts at rest in the model's start posture and runs until ``settle_s`` after the later of the
@@ -345,6 +350,9 @@ def run_model_experiment(model, *, robot: Robot, joint_map: JointMap, pushes: tu
         Whether to run the time-indexed comparison.
     progress : callable(t_s, duration_s), optional
         Progress of each run.
+    rejoin_rate_per_s : float, optional
+        Re-anchored sub-goal switches at this rate [1/s] (:mod:`tfs.rejoin`, default
+        :data:`tfs.rejoin.DEFAULT_REJOIN_RATE_PER_S`); None: every piece starts from the plan's state.
 
     Returns
     -------
@@ -364,7 +372,8 @@ def run_model_experiment(model, *, robot: Robot, joint_map: JointMap, pushes: tu
     if policy == "triggered":
         end += sum(p.t_end_s - p.t_start_s for p in pushes)
     q0 = jm.to_q(np.asarray(model.start, dtype=float), robot.neutral())
-    exp = run_push_experiment(robot, jm, lambda: TFSPlanner(model, rate_hz=control.rate_hz, policy=policy),
+    exp = run_push_experiment(robot, jm, lambda: TFSPlanner(model, rate_hz=control.rate_hz, policy=policy,
+                                                            rejoin_rate_per_s=rejoin_rate_per_s),
                               duration_s=end + settle_s, pushes=pushes, control=control, q0=q0,
                               with_indexed=with_indexed, progress=progress)
     return dataclasses.replace(exp, goal_rad=np.asarray(model.goal, dtype=float),

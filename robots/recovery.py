@@ -8,8 +8,9 @@ shifted by a delay :math:`\\delta`,
 .. math:: e(t) = \\max_d |q_d^{push}(t) - q_d^{free}(t - \\delta)|, \\qquad t \\ge t_{release},
 
 where :math:`\\delta \\ge 0` is the shift that minimises the RMS of that error over every DOF and every sample
-after the release (a grid search at the control period, then the minimum's parabola; of shifts that fit equally
-well, within :data:`FLAT_COST_RAD2`, the smallest). It reports the time after
+from ``window_s`` after the release to the end (where the run must have rejoined; the transient right after the
+release would bias it), by a grid search at the control period and the minimum's parabola; of shifts that fit
+equally well, within :data:`FLAT_COST_RAD2` (an arm at rest fits every shift), the smallest. It reports the time after
 the release until :math:`e` stays below the tolerance, the sub-goal postures of the unperturbed run that the
 pushed run passes after the release, and the final posture against the goal. Measured figures:
 ``docs/measurements/robots.md``.
@@ -108,13 +109,13 @@ class Recovery:
                 f"sub-goals passed; final posture {np.degrees(self.final_error_rad.max()):.2f} deg from the goal")
 
 
-FLAT_COST_RAD2 = math.radians(0.05) ** 2
-"""Shifts whose mean squared error is within (0.05 deg)^2 of the least explain the run equally well (an arm at rest
+FLAT_COST_RAD2 = math.radians(0.005) ** 2
+"""Shifts whose mean squared error is within (0.005 deg)^2 of the least explain the run equally well (an arm at rest
 fits every shift): the smallest of them is the delay."""
 
 
 def _delay_s(t, free, pushed, after, max_delay_s, dt) -> float:
-    """The shift in [0, max_delay_s] minimising the RMS of pushed - shifted free after the release."""
+    """The shift in [0, max_delay_s] minimising the RMS of pushed - shifted free over the samples of ``after``."""
     shifts = np.arange(0.0, max_delay_s + 0.5 * dt, dt)
     cost = np.array([np.mean((pushed[after] - shifted(t, free, s)[after]) ** 2) for s in shifts])
     i = int(np.argmin(cost))
@@ -183,7 +184,8 @@ def measure_recovery(time_s, free_q, pushed_q, *, release_s: float, goal, subgoa
     dt = float(t[1] - t[0])
     span = float(t[-1] - release_s)
     max_delay = 0.5 * span if max_delay_s is None else float(max_delay_s)
-    delay = _delay_s(t, free, pushed, after, max(0.0, max_delay), dt)
+    late = t >= release_s + window_s
+    delay = _delay_s(t, free, pushed, late if late.sum() >= 3 else after, max(0.0, max_delay), dt)
     ref = shifted(t, free, delay)
     err = np.abs(pushed - ref)
     e = err.max(axis=1)
@@ -194,7 +196,6 @@ def measure_recovery(time_s, free_q, pushed_q, *, release_s: float, goal, subgoa
         rec = math.inf
     else:
         rec = float(t[outside[-1] + 1] - release_s)
-    late = t >= release_s + window_s
     worst = err[late].max(axis=0) if late.any() else np.full(free.shape[1], math.inf)
     remaining = [s + delay for s in subgoal_times_s if release_s < s + delay <= t[-1]]
     passed = 0

@@ -37,6 +37,7 @@ from .params import validate_rate_hz
 from .plan_sample import PlanSample
 from .primitive import PlanState
 from .driver import ChainPiece, grid_position, period_events, run_chain
+from .rejoin import Rejoin
 from .stepper import MAX_RATE_HZ, MIN_RATE_HZ, Stepper, StepperError
 
 __all__ = ["ReplayError", "Plan", "Planner", "PlanSample", "replay", "relative_rmse", "POLICIES",
@@ -133,6 +134,9 @@ class Planner:
         the state needs in any case, :func:`tfs.stepper.next_step_s`).
     tolerance_rad : float
         The triggered policy's tolerance [rad].
+    rejoin_rate_per_s : float, optional
+        Re-anchored switches (:mod:`tfs.rejoin`): a piece takes over from the unperturbed plan's state at that
+        switch and the displacement decays at this rate [1/s]; None (default): from the plan's current state.
 
     Examples
     --------
@@ -144,7 +148,8 @@ class Planner:
     """
 
     def __init__(self, model: MovementModel, *, rate_hz: float | None = None, policy: str = "timed",
-                 substeps: int | None = None, tolerance_rad: float = DEFAULT_TOLERANCE_RAD) -> None:
+                 substeps: int | None = None, tolerance_rad: float = DEFAULT_TOLERANCE_RAD,
+                 rejoin_rate_per_s: float | None = None) -> None:
         if not isinstance(model, MovementModel):
             raise ReplayError(f"Planner needs a MovementModel, got {type(model).__name__}")
         if policy not in POLICIES:
@@ -162,6 +167,8 @@ class Planner:
         # flattened per-DOF piece lists: (segment index, piece)
         self._pieces = [[(k, p) for k, s in enumerate(model.segments) for p in s.pieces[d]]
                         for d in range(model.n_dofs)]
+        self._rejoin = None if rejoin_rate_per_s is None else Rejoin.recorded(
+            Planner(model, rate_hz=self.rate_hz, substeps=substeps), rejoin_rate_per_s)
         self.reset()
 
     # -- state --------------------------------------------------------------------------------------------------
@@ -174,6 +181,9 @@ class Planner:
         self._segment = 0
         self._offset = np.array(m.start, dtype=float)
         self._switches = [[] for _ in range(D)]
+        self._switch_states = [[] for _ in range(D)]  # (theta [rad], theta' [rad/s]) at each switch
+        if self._rejoin is not None:
+            self._rejoin.reset()
         # per DOF: how much later than recorded its pieces take over [s] (the triggered policy's wait; 0 timed),
         # and the grid position [periods] of its next switch
         self._lag_s = [0.0] * D
@@ -203,10 +213,15 @@ class Planner:
         if at > self._due[d]:  # it waited (triggered policy): every later piece of the DOF waits as long
             self._lag_s[d] += (at - self._due[d]) / self.rate_hz
         st = self._stepper
-        theta_now = float(self._offset[d] + st.theta[d])
+        theta_now, v_now = float(self._offset[d] + st.theta[d]), float(st.theta_dot[d])
+        self._switch_states[d].append((theta_now, v_now))
+        if self._rejoin is not None:  # from the recorded state; the displacement becomes the decaying transient
+            e, ed, _ = self._rejoin.at(at / self.rate_hz)
+            theta_now, v_now = self._rejoin.switch(d, self._j[d] + 1, at / self.rate_hz, theta_now + e[d],
+                                                   v_now + ed[d])
         x, v = st.x.copy(), st.v.copy()
         x[d] = 0.0
-        v[d] = st.theta_dot[d]
+        v[d] = v_now
         self._j[d] += 1
         self._offset[d] = theta_now
         st.reset(x, v)
@@ -245,8 +260,11 @@ class Planner:
         must be within tolerance of the plan and, where its next piece opens a new segment, every other DOF must
         have reached the end of the current segment too (due and within tolerance, or already past it)."""
 
+        shift = 0.0 if self._rejoin is None else self._rejoin.at(at / self.rate_hz)[0]
+        plan = self._offset + self._stepper.theta + shift
+
         def tracking(e: int) -> bool:
-            return theta_R is None or abs(theta_R[e] - (self._offset[e] + self._stepper.theta[e])) <= self.tolerance_rad
+            return theta_R is None or abs(theta_R[e] - plan[e]) <= self.tolerance_rad
 
         if not tracking(d):
             return False
@@ -294,17 +312,19 @@ class Planner:
         k = self._tick
         cur = float(k)
         self._take_over(cur, tr)
+        rj = self._rejoin
         while cur < k + 1:
             at = min(period_events(self._due, k, after=cur), default=float(k + 1))
-            rel = None if tr is None else tr - self._offset
+            rel = None if tr is None else tr - self._offset - (0.0 if rj is None else rj.at(cur / self.rate_hz)[0])
             _served(lambda: st.step(rel, h_s=(at - cur) / self.rate_hz), self.rate_hz)
             cur = at
             if cur < k + 1:
                 self._take_over(cur, tr)
         self._tick += 1
-        self._theta = theta = self._offset + st.theta
-        self._theta_dot = theta_dot = st.theta_dot.copy()
-        self._theta_ddot = theta_ddot = st.theta_ddot.copy()
+        e, ed, edd = (0.0, 0.0, 0.0) if rj is None else rj.at(self._tick / self.rate_hz)
+        self._theta = theta = self._offset + st.theta + e
+        self._theta_dot = theta_dot = st.theta_dot + ed
+        self._theta_ddot = theta_ddot = st.theta_ddot + edd
         return PlanSample(theta=theta.copy(), theta_dot=theta_dot.copy(), theta_ddot=theta_ddot.copy())
 
 

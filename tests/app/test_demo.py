@@ -81,7 +81,9 @@ def test_report_states_the_numbers_of_the_run(quick_report):
     md = (out / "report.md").read_text()
     assert "T0.eq6_literal | REFUTED" in md  # the paper's typo, refuted with a witness
     assert "T2.signed_weights_mixture_stable | REFUTED" in md  # the counterexample to the robustness claim
-    assert re.search(r"back within 1 deg of the unperturbed run [0-9.]+ s after release", md)
+    for policy in ("timed", "triggered"):  # Figure 6's recovery, delayed by each policy's delay
+        assert re.search(rf"\| TFS, {policy} \| [0-9.]+ \| ([0-9.]+|never) \| [0-9.]+ \| [0-9]+ / [0-9]+ \|", md)
+    assert "segment switch at" in md  # the push is placed over a sub-goal switch
     assert "sha256" in md and "version casadi" in md
     assert re.search(r"Score [0-9]+ / 100", md) and "right shoulder flexion moves" in md
     assert (out / "model.json").is_file()
