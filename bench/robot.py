@@ -81,13 +81,14 @@ def push_trial(path: Path, robot, joint_map, rejoin=DEFAULT_REJOIN_RATE_PER_S) -
             row[policy] = {"diverged": str(exc)}
             continue
         rec = exp.recovery()
-        jm = joint_map.select(model.joint_names)
-        peak = np.abs(exp.pushed.tau).max(axis=0)
+        limits = exp.pushed.saturation.limit_nm[joint_map.select(model.joint_names).index]
+        peak = float(np.max(np.abs(exp.pushed.tau).max(axis=0) / limits))  # the driven joints
         if indexed_peak is None:
-            indexed_peak = np.abs(exp.indexed.tau).max(axis=0)
+            indexed_peak = float(np.max(np.abs(exp.indexed.tau).max(axis=0) / limits))
             ri = exp.recovery("indexed")
             row["indexed"] = {"worst_deg": float(np.rad2deg(ri.worst_after_window_rad.max())),
-                              "peak_torque_nm": indexed_peak.round(2).tolist()}
+                              "peak_torque_over_limit": indexed_peak,
+                              "saturated": exp.indexed.saturation.any_saturated}
         row[policy] = {
             "delay_s": round(rec.delay_s, 3), "recovery_s": rec.recovery_s,
             "worst_deg": float(np.rad2deg(rec.worst_after_window_rad.max())),
@@ -95,8 +96,7 @@ def push_trial(path: Path, robot, joint_map, rejoin=DEFAULT_REJOIN_RATE_PER_S) -
             "rejoined": rec.rejoined, "subgoals": [rec.subgoals_passed, rec.subgoals_remaining],
             "final_deg": float(np.rad2deg(rec.final_error_rad.max())), "arrived": rec.arrived,
             "saturated": exp.pushed.saturation.any_saturated, "saturation": exp.pushed.saturation.summary(),
-            "peak_torque_over_limit": float(np.max(peak / exp.pushed.saturation.limit_nm[jm.index])),
-            "peak_torque_over_indexed": float(np.max(peak / np.maximum(indexed_peak, 1e-9))),
+            "peak_torque_over_limit": peak, "peak_torque_over_indexed": peak / max(indexed_peak, 1e-12),
         }
     return row
 
@@ -122,6 +122,9 @@ def mid_movement_summary(rows: list[dict]) -> dict:
             "fraction_every_subgoal_passed": float(np.mean([r["subgoals"][0] == r["subgoals"][1] for r in ok])),
             "saturated_trials": int(sum(r["saturated"] for r in ok)),
             "peak_torque_over_limit_max": float(max(r["peak_torque_over_limit"] for r in ok)),
+            "indexed_peak_torque_over_limit_max": float(max(r["indexed"]["peak_torque_over_limit"] for r in rows
+                                                            if "indexed" in r)),
+            "indexed_saturated_trials": int(sum(r["indexed"]["saturated"] for r in rows if "indexed" in r)),
             "peak_torque_over_indexed": {"median": float(np.median([r["peak_torque_over_indexed"] for r in ok])),
                                          "max": float(max(r["peak_torque_over_indexed"] for r in ok))},
         }

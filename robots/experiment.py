@@ -155,11 +155,12 @@ class TFSPlanner:
     policy : str
         Sub-goal policy, ``'timed'`` or ``'triggered'`` (:class:`tfs.replay.Planner`).
     rejoin_rate_per_s : float, optional
-        Re-anchored switches (:mod:`tfs.rejoin`) at this rate [1/s]; None: switches from the plan's state.
+        Re-anchored switches (:mod:`tfs.rejoin`) at this rate [1/s] (default
+        :data:`tfs.rejoin.DEFAULT_REJOIN_RATE_PER_S`); None: every piece starts from the plan's state.
     """
 
-    def __init__(self, model, *, rate_hz: float, policy: str = "timed", rejoin_rate_per_s: float | None = None
-                 ) -> None:
+    def __init__(self, model, *, rate_hz: float, policy: str = "timed",
+                 rejoin_rate_per_s: float | None = DEFAULT_REJOIN_RATE_PER_S) -> None:
         from tfs.replay import Planner
 
         self._planner = Planner(model, rate_hz=rate_hz, policy=policy, rejoin_rate_per_s=rejoin_rate_per_s)

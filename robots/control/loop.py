@@ -93,6 +93,7 @@ the robot: the plant was driven off course (a push too strong, control too coars
 
 def _diverged(t_s: float, off_plan_rad: float) -> str:
     how = ("its state is no longer finite" if not math.isfinite(off_plan_rad)
+           else "its joints spin without bound" if off_plan_rad > 2 * math.pi
            else f"a joint is {math.degrees(off_plan_rad):.3g} deg off the plan")
     return (f"the robot diverged at t = {t_s:.3f} s ({how}, further than the TFS can follow): the pushes are too "
             "strong, or the control rate or the plant substeps too low for these gains; lower the push force, or "

@@ -36,6 +36,9 @@ def register(subparsers) -> None:
     p.add_argument("--push", action="append", default=[], metavar="FRAME:NEWTONS:DIRECTION:T0-T1",
                    help="external force, e.g. right_hand:80:-y:5.0-7.5 (repeatable)")
     p.add_argument("--policy", choices=("timed", "triggered"), default="timed", help="subgoal policy (default timed)")
+    p.add_argument("--no-rejoin", action="store_true",
+                   help="start every piece from the plan's state (default: from the unperturbed plan's state at its "
+                        "switch, the displacement decaying: the arm rejoins the movement after a push)")
     p.add_argument("--rate", type=positive_hz, default=CONTROL_RATE_HZ,
                    help=f"control rate [Hz] (default {CONTROL_RATE_HZ:g})")
     p.add_argument("--kp", type=positive, default=None, help="PD gain [1/s^2] (default: the demo's)")
@@ -83,7 +86,8 @@ def run(args) -> int:
     pushes = parse_pushes(args.push, robot)
     jm = load_joint_map(robot).select(model.joint_names)
     with blame("MODEL", args.model):
-        planner = TFSPlanner(model, rate_hz=args.rate, policy=args.policy)
+        planner = TFSPlanner(model, rate_hz=args.rate, policy=args.policy,
+                             **({"rejoin_rate_per_s": None} if args.no_rejoin else {}))
     duration = max([model.duration_s] + [p.t_end_s for p in pushes]) + args.settle
     n_ticks = check_samples(duration, args.rate,
                             what=f"the simulation of MODEL {args.model} (with pushes and --settle)", options="--rate, --time-scale, --settle or the push times", limit=MAX_CONTROL_TICKS)

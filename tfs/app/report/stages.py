@@ -200,6 +200,7 @@ def stage_robot(report: Report, figdir: Path, model, settings: DemoSettings) -> 
     """The humanoid performs the model without and with the push (Figure 6, torques, key postures)."""
     from robots.experiment import run_model_experiment
     from robots.joint_map import load_joint_map
+    from tfs.rejoin import DEFAULT_REJOIN_RATE_PER_S
     from .figure6 import POLICY_HEADERS, default_push, policy_rows, release_jump, segment_switches_in
     from .robot_figures import plot_figure6, plot_postures, plot_torques
 
@@ -244,7 +245,10 @@ def stage_robot(report: Report, figdir: Path, model, settings: DemoSettings) -> 
     deflection, plan_step, real_step = release_jump(exp)
     sec.text(f"With the push the plan bends by up to {np.rad2deg(exp.plan_bend_rad):.1f} deg (the TFS waits for "
              "the arm). Both sub-goal policies: `timed` switches every piece at its recorded time, `triggered` hands "
-             "over only once the arm tracks the plan again, so it performs the rest of the movement later. "
+             "over only once the arm tracks the plan again, so it performs the rest of the movement later. Each piece "
+             "takes over from the unperturbed plan's state at its switch and the plan's displacement decays, critically "
+             f"damped at {DEFAULT_REJOIN_RATE_PER_S:g} 1/s (tfs.rejoin): a chain of pieces started from a bent state "
+             "would carry the bend into the rest of the movement. "
              "Recovery is measured against the unperturbed run delayed by the policy's delay (the shift that best "
              "explains the pushed run after the release, robots.recovery): within 1 deg of it within 1.5 s, every "
              "remaining sub-goal passed, the final posture within 0.5 deg of the goal. At the release the arm "

@@ -59,7 +59,7 @@ class TrainerDemo:
     patient_run: object
 
 
-def run_trainer_demo(*, robot_name: str = "human", control=None) -> TrainerDemo:
+def run_trainer_demo(*, robot_name: str = "human", control=None, robot=None) -> TrainerDemo:
     """Score the bundled patient against the bundled therapist and run both on the humanoid.
 
     Parameters
@@ -68,6 +68,8 @@ def run_trainer_demo(*, robot_name: str = "human", control=None) -> TrainerDemo:
         Robot name or URDF path.
     control : robots.control.ControlSettings, optional
         Rate, gains and integration of the humanoid runs (default :data:`robots.control.DEFAULT_CONTROL`).
+    robot : robots.models.Robot, optional
+        The robot itself (e.g. the cylinder body scaled to the patient), instead of ``robot_name``.
 
     Returns
     -------
@@ -94,7 +96,7 @@ def run_trainer_demo(*, robot_name: str = "human", control=None) -> TrainerDemo:
     corrected = model.with_start(patient.select(arm).angles_rad[0])
     control = DEFAULT_CONTROL if control is None else control
     rate_hz = control.rate_hz
-    robot = load_robot(robot_name)
+    robot = load_robot(robot_name) if robot is None else robot
     jm = load_joint_map(robot).select(arm)
     demo_run = simulate(robot, jm, TFSPlanner(corrected, rate_hz=rate_hz), duration_s=corrected.duration_s + SETTLE_S,
                         control=control, q0=jm.to_q(corrected.start, robot.neutral()))
@@ -149,7 +151,7 @@ def stage_trainer(report, figdir: Path, settings) -> None:
     from .robot_figures import plot_postures
 
     sec = report.section("The Virtual Trainer: a patient's execution scored, and the corrected demonstration")
-    res, fail = run_stage("virtual trainer", lambda: run_trainer_demo(robot_name=settings.robot,
+    res, fail = run_stage("virtual trainer", lambda: run_trainer_demo(robot=settings.load_robot(),
                                                                       control=settings.control()))
     if fail:
         sec.failure = fail
