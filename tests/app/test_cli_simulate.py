@@ -44,9 +44,22 @@ def test_simulate_writes_desired_real_and_torque_columns(model_path, tmp_path):
     (["--substeps", "0"], "--substeps", 2),
     (["--settle", "1e7"], "limit of 1,000,000", 2),
     (["--push", "right_hand:80:-y:5-1e9"], "push times", 2),
+    (["--body", "height=175,mass=70"], "centimetres", 2),
+    (["--body", "height=1.75,mass=70", "--robot", "g1"], "either --body", 2),
 ])
 def test_bad_input_is_refused_before_simulating(model_path, tmp_path, capsys, extra, message, code):
     out = tmp_path / "run.csv"
     assert main(["simulate", str(model_path), "-o", str(out), *extra]) == code
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_the_patients_body_performs_the_model(model_path, tmp_path, capsys):
+    out = tmp_path / "run.csv"
+    assert main(["simulate", str(model_path), "-o", str(out), "--body", "height=1.6,mass=55", "--substeps", "1",
+                 "--settle", "0"]) == 0
+    assert "cylinder_body" not in capsys.readouterr().err
+    table = read_table(out)
+    col = {n: table.values[:, j] for j, n in enumerate(table.header)}
+    err = col["right_elbow_flexion.real"] - col["right_elbow_flexion.desired"]
+    assert np.sqrt(np.mean(err**2)) < np.deg2rad(0.1)
