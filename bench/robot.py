@@ -95,6 +95,7 @@ def push_trial(path: Path, robot, joint_map, rejoin=DEFAULT_REJOIN_RATE_PER_S) -
             "worst_dof": model.joint_names[int(np.argmax(rec.worst_after_window_rad))],
             "rejoined": rec.rejoined, "subgoals": [rec.subgoals_passed, rec.subgoals_remaining],
             "final_deg": float(np.rad2deg(rec.final_error_rad.max())), "arrived": rec.arrived,
+            "free_final_deg": float(np.rad2deg(np.abs(exp.free.q_real[-1] - model.goal).max())),
             "saturated": exp.pushed.saturation.any_saturated, "saturation": exp.pushed.saturation.summary(),
             "peak_torque_over_limit": peak, "peak_torque_over_indexed": peak / max(indexed_peak, 1e-12),
         }
@@ -119,6 +120,7 @@ def mid_movement_summary(rows: list[dict]) -> dict:
             "delay_s": {"median": float(np.median(delay)), "max": float(delay.max())},
             "fraction_final_within_0_5deg": float(np.mean([r["final_deg"] <= 0.5 for r in ok])),
             "final_deg_max": float(max(r["final_deg"] for r in ok)),
+            "fraction_unperturbed_final_within_0_5deg": float(np.mean([r["free_final_deg"] <= 0.5 for r in ok])),
             "fraction_every_subgoal_passed": float(np.mean([r["subgoals"][0] == r["subgoals"][1] for r in ok])),
             "saturated_trials": int(sum(r["saturated"] for r in ok)),
             "peak_torque_over_limit_max": float(max(r["peak_torque_over_limit"] for r in ok)),
