@@ -11,7 +11,11 @@ course), and the plan's displacement from it at the switch, :math:`e_0 = \\theta
 .. math:: e(t) = (e_0 + (\\dot e_0 + \\omega e_0) s) e^{-\\omega s}, \\qquad s = t - t_{switch},
 
 so theta and theta' stay continuous at the switch and the plan returns to the recorded one as
-:math:`(1 + \\omega s) e^{-\\omega s}`. Unperturbed, :math:`e_0 = 0` and nothing changes. Under the triggered
+:math:`(1 + \\omega s) e^{-\\omega s}`. Only where the arm follows the plan (the DOF's realised angle within the
+planner's tolerance of it): a piece that takes over while the arm is held off (pushed) starts from the plan's
+state, as without re-anchoring, so that the plan keeps waiting for the arm (re-anchored under the push, the plan
+ran off to the recorded course and the servo fought the push: on the bundled trial peak torque / limit 0.57 against
+0.34, spikes at the switches). Unperturbed, :math:`e_0 = 0` and nothing changes. Under the triggered
 policy a DOF that waited takes over late with its recorded state, so it performs the rest of the movement as
 recorded, later by its wait. Measurements: ``docs/measurements/robots.md``.
 """
@@ -120,12 +124,14 @@ class Rejoin:
     def switch(self, d: int, n: int, t_s: float, theta: float, theta_dot: float) -> tuple[float, float]:
         """DOF ``d`` switches to its piece ``n`` (its ``n``-th switch, from 1) at ``t_s`` with the plan at
         (``theta``, ``theta_dot``) (the transient included): the start state of the new piece, the recorded one
-        (the plan's when the model has no record of that switch); the rest becomes the transient.
+        (the plan's when the model has no record of that switch, or ``n`` = 0: the arm held off the plan); the
+        rest becomes the transient.
 
         Parameters
         ----------
         d, n : int
-            The DOF, and how many switches it has made with this one.
+            The DOF, and how many switches it has made with this one (0: start from the plan's state, no
+            transient).
         t_s : float
             The switch instant [s].
         theta, theta_dot : float
@@ -137,7 +143,7 @@ class Rejoin:
             The new piece's start angle [rad] and velocity [rad/s].
         """
         rec = self.anchors[d]
-        th_rec, v_rec = rec[n - 1] if n - 1 < len(rec) else (theta, theta_dot)
+        th_rec, v_rec = rec[n - 1] if 0 < n <= len(rec) else (theta, theta_dot)
         self.e0[d], self.ed0[d], self.t0[d] = theta - th_rec, theta_dot - v_rec, t_s
         self.active = bool(np.any(self.e0 != 0.0) or np.any(self.ed0 != 0.0))
         return th_rec, v_rec

@@ -135,8 +135,9 @@ class Planner:
     tolerance_rad : float
         The triggered policy's tolerance [rad].
     rejoin_rate_per_s : float, optional
-        Re-anchored switches (:mod:`tfs.rejoin`): a piece takes over from the unperturbed plan's state at that
-        switch and the displacement decays at this rate [1/s]; None (default): from the plan's current state.
+        Re-anchored switches (:mod:`tfs.rejoin`): a piece taking over while the arm follows the plan starts from
+        the unperturbed plan's state at that switch and the displacement decays at this rate [1/s]; None
+        (default): from the plan's current state.
 
     Examples
     --------
@@ -215,10 +216,12 @@ class Planner:
         st = self._stepper
         theta_now, v_now = float(self._offset[d] + st.theta[d]), float(st.theta_dot[d])
         self._switch_states[d].append((theta_now, v_now))
-        if self._rejoin is not None:  # from the recorded state; the displacement becomes the decaying transient
+        if self._rejoin is not None:  # the arm follows the plan: from the recorded state (tfs.rejoin)
             e, ed, _ = self._rejoin.at(at / self.rate_hz)
-            theta_now, v_now = self._rejoin.switch(d, self._j[d] + 1, at / self.rate_hz, theta_now + e[d],
-                                                   v_now + ed[d])
+            tr = self._theta_R_now
+            follows = tr is None or abs(tr[d] - theta_now - e[d]) <= self.tolerance_rad
+            theta_now, v_now = self._rejoin.switch(d, self._j[d] + 1 if follows else 0, at / self.rate_hz,
+                                                   theta_now + e[d], v_now + ed[d])
         x, v = st.x.copy(), st.v.copy()
         x[d] = 0.0
         v[d] = v_now
@@ -283,6 +286,7 @@ class Planner:
     def _take_over(self, at: float, theta_R) -> None:
         """Switch every DOF whose next piece is due at or before grid position ``at`` (and, triggered, ready)."""
         due = [d for d in range(self.model.n_dofs) if self._due[d] <= at]
+        self._theta_R_now = theta_R
         if self.policy == "triggered":
             due = [d for d in due if self._ready(d, at, theta_R)]
         for d in due:
