@@ -135,9 +135,8 @@ class Planner:
     tolerance_rad : float
         The triggered policy's tolerance [rad].
     rejoin_rate_per_s : float, optional
-        Re-anchored switches (:mod:`tfs.rejoin`): a piece taking over while the arm follows the plan starts from
-        the unperturbed plan's state at that switch and the displacement decays at this rate [1/s]; None
-        (default): from the plan's current state.
+        Re-anchored switches (:mod:`tfs.rejoin`) with the displacement decaying at this rate [1/s]; None
+        (default): every piece starts from the plan's current state.
 
     Examples
     --------
