@@ -57,6 +57,17 @@ def test_a_plan_held_off_course_rejoins_the_recorded_one(model, policy):
     assert np.rad2deg(err_plain.max()) > 0.1
 
 
+def test_under_the_hold_pieces_start_from_the_plan(model):
+    """A switch while the arm is held off the plan (2.09 s, shoulder abduction) is not re-anchored: the plan keeps
+    waiting for the arm; the first switch after the release is."""
+    held = (1.5, 2.3, np.deg2rad([8.0, -4.0, 4.0, -15.0]))
+    _, p = _run(model, rejoin=10.0, held=held, seconds=2.29)
+    assert any(1.5 < t < 2.29 for s in p._switches for t in s)
+    assert not p._rejoin.active
+    _, p = _run(model, rejoin=10.0, held=held, seconds=3.2)
+    assert p._rejoin.active
+
+
 def test_the_transient_is_continuous_at_a_switch():
     r = Rejoin([[(0.3, 1.0)]], 10.0)
     th0, v0 = r.switch(0, 1, 2.0, theta=0.5, theta_dot=0.4)
