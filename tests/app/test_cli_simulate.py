@@ -63,3 +63,9 @@ def test_the_patients_body_performs_the_model(model_path, tmp_path, capsys):
     col = {n: table.values[:, j] for j, n in enumerate(table.header)}
     err = col["right_elbow_flexion.real"] - col["right_elbow_flexion.desired"]
     assert np.sqrt(np.mean(err**2)) < np.deg2rad(0.1)
+
+
+def test_the_demo_refuses_an_implausible_body_before_any_work(tmp_path, capsys):
+    assert main(["demo", "-o", str(tmp_path / "r"), "--body", "height=1.75,mass=700"]) == 2
+    assert "plausible human range" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
