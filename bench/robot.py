@@ -145,7 +145,7 @@ def mid_movement_push_bench(root: Path, every: int = 1, rejoin=DEFAULT_REJOIN_RA
     for i, path in enumerate(files):
         rows.append(push_trial(path, robot, jm, rejoin))
         sys.stderr.write(f"[robot] mid-movement push {i + 1}/{len(files)} {path.name} "
-                         f"({time.perf_counter() - t0:.0f} s)\n")
+                         f"({time.perf_counter() - t0:.0f} s) {json.dumps(rows[-1])}\n")
     return {"files": len(files), **mid_movement_summary(rows), "trials": rows}
 
 
