@@ -60,8 +60,10 @@ POLICIES = ("timed", "triggered")
 
 
 def drinking_trials(root: Path) -> list[Path]:
-    """Every UE-ADL drinking trial (``ADLnnnD{L,R}k``) under ``root``."""
-    return sorted((root / "ue-adl").glob("ADL*/ADL*D[LR][0-9]angles.csv"))
+    """Every UE-ADL drinking trial (``ADLnnnD{L,R}k``) under ``root``, trial 1 of every participant and arm first
+    (a run cut short has measured every participant)."""
+    files = sorted((root / "ue-adl").glob("ADL*/ADL*D[LR][0-9]angles.csv"))
+    return sorted(files, key=lambda f: (f.name[-11], f.name[-12], f.name[:6]))
 
 
 def push_trial(path: Path, robot, joint_map, rejoin=DEFAULT_REJOIN_RATE_PER_S) -> dict:
