@@ -12,8 +12,8 @@ from pathlib import Path
 
 from tfs.params import CONTROL_RATE_HZ
 
-from ..checks import (CommandError, UsageError, blame, check_outputs, check_samples, count, nonnegative_s, parse_pushes,
-                      positive, positive_hz)
+from ..checks import (CommandError, UsageError, blame, body_size, check_outputs, check_samples, count, nonnegative_s,
+                      parse_pushes, positive, positive_hz)
 
 MAX_CONTROL_TICKS = 1_000_000
 """Most control periods one simulation runs (40 min at 420 Hz; the state history alone is ~0.6 GB)."""
@@ -30,9 +30,15 @@ def register(subparsers) -> None:
     p.add_argument("-o", "--output", type=Path, required=True, help="RUN.csv to write")
     p.add_argument("--robot", default="human", help="robot name (human, g1, cylinder_body, ...) or a URDF path")
     p.add_argument("--root-link", help="for a URDF path: the link fixed to the world")
+    p.add_argument("--body", type=body_size, metavar="height=METRES,mass=KG",
+                   help="the cylinder body scaled to this person (Winter's anthropometry, 29 hinges) instead of "
+                        "--robot, e.g. height=1.75,mass=70")
     p.add_argument("--push", action="append", default=[], metavar="FRAME:NEWTONS:DIRECTION:T0-T1",
                    help="external force, e.g. right_hand:80:-y:5.0-7.5 (repeatable)")
     p.add_argument("--policy", choices=("timed", "triggered"), default="timed", help="subgoal policy (default timed)")
+    p.add_argument("--no-rejoin", action="store_true",
+                   help="start every piece from the plan's state (default: from the unperturbed plan's state at its "
+                        "switch, the displacement decaying: the arm rejoins the movement after a push)")
     p.add_argument("--rate", type=positive_hz, default=CONTROL_RATE_HZ,
                    help=f"control rate [Hz] (default {CONTROL_RATE_HZ:g})")
     p.add_argument("--kp", type=positive, default=None, help="PD gain [1/s^2] (default: the demo's)")
@@ -60,7 +66,7 @@ def run(args) -> int:
     from robots.control import ControlSettings, PlantDivergedError, simulate
     from robots.experiment import TFSPlanner
     from robots.joint_map import load_joint_map_for
-    from robots.models import load_robot
+    from robots.models import load_body, load_robot
     from tfs.params import SERVO_GAINS
     from tfs.io_csv import write_csv
     from tfs.model import load_model
@@ -71,12 +77,18 @@ def run(args) -> int:
     if args.time_scale != 1.0:
         with blame("MODEL", args.model):
             model = model.with_time_scale(args.time_scale)
-    robot = load_robot(args.robot, root_link=args.root_link)
+    if args.body is not None:
+        if args.robot != "human" or args.root_link is not None:
+            raise UsageError("--body builds the cylinder body: give either --body or --robot/--root-link")
+        robot = load_body(height_m=args.body[0], mass_kg=args.body[1])
+    else:
+        robot = load_robot(args.robot, root_link=args.root_link)
     pushes = parse_pushes(args.push, robot)
     with blame("MODEL", args.model):
         jm = load_joint_map_for(robot, model.joint_names)  # unmapped joints: named, before running
     with blame("MODEL", args.model):
-        planner = TFSPlanner(model, rate_hz=args.rate, policy=args.policy)
+        planner = TFSPlanner(model, rate_hz=args.rate, policy=args.policy,
+                             **({"rejoin_rate_per_s": None} if args.no_rejoin else {}))
     duration = max([model.duration_s] + [p.t_end_s for p in pushes]) + args.settle
     n_ticks = check_samples(duration, args.rate,
                             what=f"the simulation of MODEL {args.model} (with pushes and --settle)", options="--rate, --time-scale, --settle or the push times", limit=MAX_CONTROL_TICKS)
