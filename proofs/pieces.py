@@ -15,8 +15,9 @@ an eigenvalue with Re > 0 instability):
   matrix checked exactly at its two ends (A(alpha) is affine in alpha, so that proves every alpha between:
   :func:`tfs.stability.exact.check_interval_lyapunov`), swept from alpha_lo (:func:`interval_cover`, at most
   :data:`tfs.stability.pieces.INTERVAL_MAX_LEAVES` exact checks); an alpha where the float spectrum is
-  unstable gives a hold to refute exactly. OPEN otherwise, with the reason. :func:`recheck_blocked` re-checks a
-  blocked certificate's evidence from scratch.
+  unstable gives a hold to refute exactly; else by parameter-dependent Lyapunov matrices over sub-intervals of
+  sigma = sqrt(alpha) (:mod:`tfs.stability.pdl`). OPEN otherwise, with the reason. :func:`recheck_blocked`
+  re-checks a blocked certificate's evidence from scratch.
 * **servo**: theta_R = q, q'' = Kp (theta - q) - Kd q' (a PD-servoed joint, no model); Routh's count on the
   exact characteristic polynomial at the equilibrium x_i = G.
 * **computed torque**: theta_R = theta + e, e'' = -Kd e' - Kp e (the robot's tracking error with an exact
@@ -40,6 +41,7 @@ import sympy as sp
 from tfs.params import SERVO_GAINS, ServoGains
 from tfs.stability import exact as X
 from tfs.stability.jacobians import jacobian_functions
+from tfs.stability.pdl import check_pdl_cover, pdl_cover
 from tfs.stability.pieces import (INTERVAL_MAX_LEAVES, PieceSystem, blocked_matrix,
                                   check_interval_cover, computed_torque_rhp_counts, fit_piece_candidate,
                                   fit_piece_proved, hold_free_certificate, interval_cover, servo_decision)
@@ -208,7 +210,16 @@ def decide_blocked(sys: PieceSystem):
         refuted = _refute_at(sys, cover.unstable_alpha, _max_re(cover.unstable_alpha, sys), h_lo, h_hi, ev)
         if refuted is not None:
             return refuted
-    return Verdict.OPEN, {**ev, "reason": (
+    pdl = pdl_cover(sys.weights, sys.tau, sys.beta, sys.mu, a_lo, a_hi)  # parameter-dependent Lyapunov matrices
+    ev["pdl_checks"] = pdl.checks
+    if pdl.complete:
+        return Verdict.PROVED, {
+            **ev, "certificate": ("parameter-dependent Lyapunov matrix P(t) of degree d per sigma = sqrt(alpha) "
+                                  "sub-interval: every Bernstein coefficient of -(A^T P + P A) positive definite "
+                                  "(exact), no eigenvalue crosses the imaginary axis; P(0) > 0 at the start "
+                                  "(tfs.stability.pdl)"),
+            "pdl_degree": pdl.degree, "pdl_sigma_intervals": [[str(lo), str(hi)] for lo, hi in pdl.intervals]}, None
+    return Verdict.OPEN, {**ev, "pdl_reason": pdl.reason, "reason": (
         "no hold-free Lyapunov certificate, no hold of the interval with an exactly unstable linearisation among "
         f"{alphas.size} scanned, and "
         + (f"the sweep of exactly checked Lyapunov matrices stopped at alpha = {float(cover.stuck_at):.6g} of "
@@ -266,6 +277,10 @@ def recheck_blocked(sys: PieceSystem, verdict, evidence: dict, witness: dict | N
     verdict = Verdict(verdict)
     try:
         a_lo, a_hi, (h_lo, h_hi) = _alpha_range(sys)
+        if verdict is Verdict.PROVED and "pdl_sigma_intervals" in evidence:
+            ok, _ = check_pdl_cover(sys.weights, sys.tau, sys.beta, sys.mu, a_lo, a_hi,
+                                    evidence["pdl_sigma_intervals"], evidence["pdl_degree"])
+            return Verdict.PROVED if ok else Verdict.OPEN
         if verdict is Verdict.PROVED and "subintervals" in evidence:
             ok, _ = check_interval_cover(sys, a_lo, a_hi, evidence["subintervals"])
             return Verdict.PROVED if ok else Verdict.OPEN
