@@ -15,12 +15,15 @@ linearisation; the nonlinear system may then stay near the equilibrium on a boun
 gamma + x^2/(G^2 + eps) grows away from x = 0), which a "does not settle" test from a kick already of that
 oscillation's size mistakes for settling.) A witness whose growth rate Re lambda gives less than a factor 1e3 in
 600 s is counted apart ("refuted_growth_too_slow"), not as agreement or disagreement; the smallest rate is
-reported. ``--model`` adds model files fitted elsewhere (e.g. by an
+reported. A cvodes failure (or non-finite output) on any of these runs is counted apart ("proved_solver_failed",
+"refuted_solver_failed"), as no evidence either way. ``--jobs N`` runs N models at once (processes).
+``--model`` adds model files fitted elsewhere (e.g. by an
 older fit: reports/demo/model.json has refuted pieces).
 
 Usage::
 
     python bench/verify_models.py [--data ../shared/data] [--every N] [--model FILE ...] [--agreement-every N]
+                                  [--jobs N]
 """
 
 from __future__ import annotations
@@ -47,7 +50,13 @@ PREDICTED_GROWTH = 1e3
 HOLD_MAX_S = 600.0
 
 
-def _settles(params, G, w, hold_piece_rad) -> bool:
+SOLVER_FAILED = "solver_failed"
+"""What :func:`_settles` and :func:`_leaves_equilibrium` return when cvodes fails or returns non-finite values: no
+evidence either way, counted apart (never as agreement)."""
+
+
+def _settles(params, G, w, hold_piece_rad):
+    """True / False, or :data:`SOLVER_FAILED`."""
     from tfs.stepper import reference_rollout
 
     scale = float(np.sqrt(params.eps / EPS_REL))
@@ -57,10 +66,10 @@ def _settles(params, G, w, hold_piece_rad) -> bool:
         r = reference_rollout(params, G=G, w=w, t_s=t, x0=np.full(w.size, c + KICK_REL * scale),
                               theta_R=hold_piece_rad)
     except RuntimeError:
-        return False
+        return SOLVER_FAILED
     err = np.abs(r.theta - float(np.sum(w)) * c)
     if not np.all(np.isfinite(err)):
-        return False
+        return SOLVER_FAILED
     last = err[t >= HOLD_S - 6.0]
     return bool(last.max() < 0.5 * err.max() and last.max() < 1e-2 * scale)
 
@@ -73,10 +82,10 @@ def _refuted_horizon_s(rate: float) -> float | None:
     return float(max(HOLD_S, np.log(PREDICTED_GROWTH) / rate))
 
 
-def _leaves_equilibrium(params, G, w, hold_piece_rad, horizon_s: float = HOLD_S) -> bool:
+def _leaves_equilibrium(params, G, w, hold_piece_rad, horizon_s: float = HOLD_S):
     """Held at the witness, from KICK_REFUTED_REL x the scale off the equilibrium: the error grows to
     GROWTH_FACTOR x the kick within ``horizon_s`` and stays above the kick over its last tenth (the module
-    docstring)."""
+    docstring); :data:`SOLVER_FAILED` when cvodes fails or returns non-finite values."""
     from tfs.stepper import reference_rollout
 
     scale = float(np.sqrt(params.eps / EPS_REL))
@@ -86,10 +95,10 @@ def _leaves_equilibrium(params, G, w, hold_piece_rad, horizon_s: float = HOLD_S)
     try:
         r = reference_rollout(params, G=G, w=w, t_s=t, x0=np.full(w.size, c + kick), theta_R=hold_piece_rad)
     except RuntimeError:
-        return True  # the solver fails: it does not stay at the equilibrium
+        return SOLVER_FAILED
     err = np.abs(r.theta - float(np.sum(w)) * c)
     if not np.all(np.isfinite(err)):
-        return True
+        return SOLVER_FAILED
     e0 = max(float(err[0]), 1e-300)
     return bool(err.max() >= GROWTH_FACTOR * e0 and err[t >= 0.9 * horizon_s].max() >= e0)
 
@@ -120,8 +129,9 @@ def _model_report(model, *, agreement: bool) -> dict:
             params = next(p.params for p in model.segments[k].pieces[model.joint_names.index(name)][j:j + 1])
             if blocked.verdict.value == "PROVED":
                 holds = np.linspace(sys_.hold_rad[0], sys_.hold_rad[1], HOLD_ANGLES) - sys_.theta_switch_rad
-                ok = all(_settles(params, sys_.G, sys_.weights, float(h)) for h in holds)
-                agree["proved_settle" if ok else "proved_DISAGREE"] += 1
+                res = [_settles(params, sys_.G, sys_.weights, float(h)) for h in holds]
+                agree["proved_solver_failed" if SOLVER_FAILED in res else
+                      "proved_settle" if all(res) else "proved_DISAGREE"] += 1
             elif blocked.verdict.value == "REFUTED":
                 h = blocked.witness["hold_rad"] - sys_.theta_switch_rad
                 rate = float(blocked.witness["max_re_lambda_float"])
@@ -131,52 +141,75 @@ def _model_report(model, *, agreement: bool) -> dict:
                     agree["refuted_growth_too_slow"] += 1
                     continue
                 ok = _leaves_equilibrium(params, sys_.G, sys_.weights, float(h), horizon)
-                agree["refuted_witness_leaves_equilibrium" if ok else "refuted_DISAGREE"] += 1
-                if not _settles(params, sys_.G, sys_.weights, float(h)):
+                agree["refuted_solver_failed" if ok == SOLVER_FAILED else
+                      "refuted_witness_leaves_equilibrium" if ok else "refuted_DISAGREE"] += 1
+                if _settles(params, sys_.G, sys_.weights, float(h)) is False:
                     agree["refuted_witness_does_not_settle_old_test"] += 1
     return {"verify_s": verify_s, "counts": counts, "agreement": agree, "growth_rates": growth_rates}
 
 
-def main(argv=None) -> int:
-    from tfs.datasets import arm_recording_files, load_arm_recording
+def _job(job):
+    """One model: fit (or load), save and load back, report. Returns (report, fit seconds, failure or None)."""
+    from tfs.datasets import load_arm_recording
     from tfs.model import FitSettings, fit_model, load_model, save_model
+
+    i, kind, path, proved_pieces, agreement_every = job
+    fit_s = 0.0
+    try:
+        if kind == "fit":
+            t0 = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                model = fit_model(load_arm_recording(path), settings=FitSettings(proved_pieces=proved_pieces))
+            fit_s = time.perf_counter() - t0
+            with tempfile.TemporaryDirectory() as tmp:
+                model = load_model(save_model(model, Path(tmp) / "m.json"))
+        else:
+            model = load_model(path)
+    except Exception as exc:  # noqa: BLE001 - reported, the run goes on
+        return None, 0.0, f"{type(exc).__name__}: {exc}"
+    rep = _model_report(model, agreement=i % max(1, agreement_every) == 0 or kind == "file")
+    print(f"[{i + 1}] {path.name}: verify {rep['verify_s']:.2f} s", file=sys.stderr, flush=True)
+    return rep, fit_s, None
+
+
+def main(argv=None) -> int:
+    from tfs.datasets import arm_recording_files
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=DEFAULT_DATA)
     ap.add_argument("--every", type=int, default=1, help="every N-th recording of the set (1: all)")
     ap.add_argument("--agreement-every", type=int, default=1, help="simulate the pieces of every N-th model")
     ap.add_argument("--model", type=Path, nargs="*", default=[], help="model files to verify as well")
+    ap.add_argument("--jobs", type=int, default=1, help="models verified at once (processes)")
     ap.add_argument("--proved-pieces", action="store_true",
                     help="fit with FitSettings(proved_pieces=True): every piece kept is proved exactly")
     args = ap.parse_args(argv)
-    settings = FitSettings(proved_pieces=args.proved_pieces)
     files = arm_recording_files(args.data)[:: args.every]
     totals = collections.Counter()
     agree = collections.Counter()
     rates = []
     times, fit_s, failures = {}, 0.0, {}
-    jobs = [("fit", f) for f in files] + [("file", m) for m in args.model]
-    with tempfile.TemporaryDirectory() as tmp:
-        for i, (kind, path) in enumerate(jobs):
-            try:
-                if kind == "fit":
-                    t0 = time.perf_counter()
-                    with warnings.catch_warnings():
-                        warnings.simplefilter("ignore")
-                        model = fit_model(load_arm_recording(path), settings=settings)
-                    fit_s += time.perf_counter() - t0
-                    model = load_model(save_model(model, Path(tmp) / "m.json"))
-                else:
-                    model = load_model(path)
-            except Exception as exc:  # noqa: BLE001 - reported, the run goes on
-                failures[str(path)] = f"{type(exc).__name__}: {exc}"
-                continue
-            rep = _model_report(model, agreement=i % max(1, args.agreement_every) == 0 or kind == "file")
-            totals.update(rep["counts"])
-            agree.update(rep["agreement"])
-            rates += rep["growth_rates"]
-            times[path.name] = round(rep["verify_s"], 3)
-            print(f"[{i + 1}/{len(jobs)}] {path.name}: verify {rep['verify_s']:.2f} s", file=sys.stderr)
+    jobs = [(i, kind, path, args.proved_pieces, args.agreement_every)
+            for i, (kind, path) in enumerate([("fit", f) for f in files] + [("file", m) for m in args.model])]
+    t_wall = time.perf_counter()
+    if args.jobs > 1:
+        import multiprocessing
+
+        with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
+            results = list(pool.imap(_job, jobs))
+    else:
+        results = [_job(j) for j in jobs]
+    wall_s = time.perf_counter() - t_wall
+    for (i, kind, path, _, _), (rep, fs, fail) in zip(jobs, results):
+        if fail is not None:
+            failures[str(path)] = fail
+            continue
+        fit_s += fs
+        totals.update(rep["counts"])
+        agree.update(rep["agreement"])
+        rates += rep["growth_rates"]
+        times[path.name] = round(rep["verify_s"], 3)
     cases = sorted({c for c, _ in totals})
     out = {
         "models": len(times),
@@ -191,6 +224,8 @@ def main(argv=None) -> int:
                                "total": round(sum(times.values()), 2)},
         "verify_s_by_model": times,
         "fit_s_total": round(fit_s, 2),
+        "jobs": args.jobs,
+        "wall_s": round(wall_s, 1),
         "failures": failures,
     }
     print(json.dumps(out, indent=1))

@@ -197,7 +197,17 @@ def decide_blocked(sys: PieceSystem):
             return Verdict.PROVED, {**ev, "certificate": "hold-free Lyapunov (every hold, every alpha > 0)",
                                     "u": [float(x) for x in check.u], **check.evidence}, None
         ev["hold_free_check"] = check.evidence
-    # decide the alpha range itself: sub-intervals, each with a common Lyapunov matrix checked exactly
+    # the alpha range itself, by parameter-dependent Lyapunov matrices (far fewer exact checks), then by
+    # constant ones per sub-interval (whose sweep also meets unstable alphas to refute)
+    pdl = pdl_cover(sys.weights, sys.tau, sys.beta, sys.mu, a_lo, a_hi)
+    ev["pdl_checks"] = pdl.checks
+    if pdl.complete:
+        return Verdict.PROVED, {
+            **ev, "certificate": ("parameter-dependent Lyapunov matrix P(t) of degree d per sigma = sqrt(alpha) "
+                                  "sub-interval: every Bernstein coefficient of -(A^T P + P A) positive definite "
+                                  "(exact), no eigenvalue crosses the imaginary axis; P(0) > 0 at the start "
+                                  "(tfs.stability.pdl)"),
+            "pdl_degree": pdl.degree, "pdl_sigma_intervals": [[str(lo), str(hi)] for lo, hi in pdl.intervals]}, None
     cover = interval_cover(sys, a_lo, a_hi)
     ev["interval_checks"] = cover.checks
     if cover.complete:
@@ -210,15 +220,6 @@ def decide_blocked(sys: PieceSystem):
         refuted = _refute_at(sys, cover.unstable_alpha, _max_re(cover.unstable_alpha, sys), h_lo, h_hi, ev)
         if refuted is not None:
             return refuted
-    pdl = pdl_cover(sys.weights, sys.tau, sys.beta, sys.mu, a_lo, a_hi)  # parameter-dependent Lyapunov matrices
-    ev["pdl_checks"] = pdl.checks
-    if pdl.complete:
-        return Verdict.PROVED, {
-            **ev, "certificate": ("parameter-dependent Lyapunov matrix P(t) of degree d per sigma = sqrt(alpha) "
-                                  "sub-interval: every Bernstein coefficient of -(A^T P + P A) positive definite "
-                                  "(exact), no eigenvalue crosses the imaginary axis; P(0) > 0 at the start "
-                                  "(tfs.stability.pdl)"),
-            "pdl_degree": pdl.degree, "pdl_sigma_intervals": [[str(lo), str(hi)] for lo, hi in pdl.intervals]}, None
     return Verdict.OPEN, {**ev, "pdl_reason": pdl.reason, "reason": (
         "no hold-free Lyapunov certificate, no hold of the interval with an exactly unstable linearisation among "
         f"{alphas.size} scanned, and "

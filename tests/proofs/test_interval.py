@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from proofs import Verdict
+from proofs import pieces as PP
 from proofs.pieces import PieceSystem, _alpha_range, decide_blocked, recheck_blocked
 from tfs.params import TFSParams
 from tfs.stability import exact as X
@@ -20,6 +21,15 @@ from tfs.stability import pieces as SP
 from tfs.stability.pieces import blocked_matrix, check_interval_cover, hold_free_certificate, interval_proved
 
 W = np.array([5.0, -4.0])
+
+
+@pytest.fixture(autouse=True)
+def _constant_matrices_only(monkeypatch):
+    """These tests are about the constant-matrix sweep: the parameter-dependent cover tried before it
+    (tests/proofs/test_pdl.py) is switched off."""
+    from tfs.stability.pdl import PdlCover
+
+    monkeypatch.setattr(PP, "pdl_cover", lambda *a, **k: PdlCover([], False, 0, "switched off", 0))
 PARAMS = TFSParams(n_primitives=2, tau_min=15.0, tau_max=150.0)
 
 

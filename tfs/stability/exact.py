@@ -227,8 +227,18 @@ def routh_rhp_count(coeffs_ascending: Sequence) -> int | None:
 
 def _bareiss_positive_definite(A: list) -> bool:
     """True when the symmetric integer matrix A has every leading principal minor > 0 (Sylvester), by Bareiss's
-    fraction-free elimination (the k-th pivot is the k-th leading minor; every division is exact)."""
+    fraction-free elimination (the k-th pivot is the k-th leading minor; every division is exact): python-flint's
+    fmpz_mat.fflu in C when installed (a row swap there means a vanishing leading minor: False), else in Python."""
+    try:
+        import flint
+    except ImportError:  # pragma: no cover - python-flint is a dependency
+        flint = None
     n = len(A)
+    if flint is not None and n:
+        P, _, _, U = flint.fmpz_mat([[int(v) for v in row] for row in A]).fflu()
+        if P != flint.fmpz_mat(n, n, [1 if i == j else 0 for i in range(n) for j in range(n)]):
+            return False
+        return all(U[k, k] > 0 for k in range(n))
     A = [list(row) for row in A]
     prev = 1
     for k in range(n):

@@ -286,19 +286,10 @@ def _to_lists(M) -> list:
 
 
 def _leading_minors_positive(M: list) -> bool:
-    """Every leading principal minor of the integer matrix M > 0 (fraction-free elimination without pivoting:
-    its k-th pivot is the k-th leading minor)."""
-    try:
-        import flint
-    except ImportError:  # pragma: no cover
-        from .exact import _bareiss_positive_definite
+    """Every leading principal minor of the integer matrix M > 0 (fraction-free elimination without pivoting)."""
+    from .exact import _bareiss_positive_definite
 
-        return _bareiss_positive_definite(M)
-    n = len(M)
-    P, _, _, U = flint.fmpz_mat(M).fflu()
-    if P != flint.fmpz_mat(n, n, [1 if i == j else 0 for i in range(n) for j in range(n)]):
-        return False  # a row swap: a leading minor vanished (not positive definite, or not decided here)
-    return all(U[k, k] > 0 for k in range(n))
+    return _bareiss_positive_definite(M)
 
 
 def positive_definite_int(M: list) -> bool:
