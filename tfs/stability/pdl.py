@@ -37,6 +37,7 @@ Nothing the floats choose is trusted: a wrong proposal only fails the exact chec
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from fractions import Fraction
@@ -180,6 +181,15 @@ def _pow2_scale(values) -> int:
     return e
 
 
+@functools.lru_cache(maxsize=64)
+def _minus_tk(w: tuple, tau: tuple, beta: float, mu: float) -> tuple[dict, list]:
+    """The block -T K of hat A0 as exact rationals by position, and tau exact (one piece's, computed once)."""
+    w, tau = [Fraction(x) for x in w], [Fraction(t) for t in tau]
+    beta, mu = Fraction(beta), Fraction(mu)
+    n = len(tau)
+    return {(n + i, j): -tau[i] * ((beta if i == j else 0) + mu * w[j]) for i in range(n) for j in range(n)}, tau
+
+
 def bernstein_coefficients(C, lo, hi, w, tau, beta, mu) -> tuple[list, list]:
     """The Bernstein coefficients of M(t) on the sigma sub-interval [lo, hi] (module docstring), exact, each
     scaled by one positive integer; and C_0 scaled likewise (its P(0)).
@@ -201,16 +211,14 @@ def bernstein_coefficients(C, lo, hi, w, tau, beta, mu) -> tuple[list, list]:
         The D + 1 integer matrices B_i (positive multiples of the exact ones), and an integer multiple of C_0.
     """
     lo, hi = _exact(lo), _exact(hi)
-    w, tau = [_exact(x) for x in w], [_exact(t) for t in tau]
-    beta, mu = _exact(beta), _exact(mu)
-    n = len(w)
+    tk, tau = _minus_tk(tuple(float(x) for x in w), tuple(float(t) for t in tau), float(beta), float(mu))
+    n = len(tau)
     m = 2 * n
     d = C.shape[0] - 1
     # hat A0 + lo hat A1 and (hi - lo) hat A1, scaled by one power of two 2^eb into integers
-    tk = {(n + i, j): -tau[i] * ((beta if i == j else 0) + mu * w[j]) for i in range(n) for j in range(n)}
     d0 = {(n + i, n + i): -lo * tau[i] for i in range(n)}
     d1 = {(n + i, n + i): -(hi - lo) * tau[i] for i in range(n)}
-    eb = _pow2_scale(list(tk.values()) + list(d0.values()) + list(d1.values()))
+    eb = max(_pow2_scale(tk.values()), _pow2_scale(list(d0.values()) + list(d1.values())))
     B0i = [[0] * m for _ in range(m)]
     B1i = [[0] * m for _ in range(m)]
     for i in range(n):
