@@ -211,8 +211,10 @@ def verify_model(model, *, gains=None, tier1=None) -> list[Certificate]:
             for j, piece in enumerate(seg.pieces[d]):
                 params_of[(k, name, j)] = piece.params
     versions = tool_versions()
+    systems = []
     for k, name, j, system in model_piece_systems(model):
         where = f"piece[segment {k}, {name}, {j}]"
+        systems.append((where, system))
         out += piece_certificates(system, where, gains=gains)
         t0 = time.perf_counter()
         if primitive is None or primitive.verdict != Verdict.PROVED or scaling.verdict != Verdict.PROVED:
@@ -227,4 +229,7 @@ def verify_model(model, *, gains=None, tier1=None) -> list[Certificate]:
             assumptions=("theta_R = theta: the primitives decouple",), tool_versions=versions,
             wall_time_s=time.perf_counter() - t0, expected=Verdict.PROVED,
             statement="every primitive of the piece, unperturbed, is globally asymptotically stable at its goal"))
+    from .cascade import cascade_certificate
+
+    out.append(cascade_certificate(systems, gains=gains))
     return out
