@@ -29,6 +29,28 @@ def test_fit_writes_a_valid_model_with_provenance(fitted):
     assert len(m.segments) == 4
 
 
+def test_fit_reports_and_records_every_blocked_robot_verdict(capsys, fitted):
+    from proofs.pieces import decide_blocked, model_piece_systems
+
+    out = fitted  # capsys is set up first: it holds what the fit printed
+    text = capsys.readouterr().out
+    rec = json.loads(out.read_text())["provenance"]["blocked_robot"]
+    m = load_model(out)
+    want = {"PROVED": 0, "REFUTED": 0, "OPEN": 0}
+    refuted = []
+    for k, name, j, sys_ in model_piece_systems(m):
+        v, _, wit = decide_blocked(sys_)
+        want[v.value] += 1
+        if v.value == "REFUTED":
+            refuted.append((k, name, j))
+    assert rec["counts"] == want and sum(want.values()) == sum(len(d) for s in m.segments for d in s.pieces)
+    assert [(r["segment"], r["dof"], r["piece"]) for r in rec["refuted"]] == refuted
+    assert all(np.isfinite(r["hold_rad"]) for r in rec["refuted"])
+    assert f"{want['REFUTED']} REFUTED" in text
+    for r in rec["refuted"][:10]:
+        assert f"REFUTED: segment {r['segment']}, {r['dof']}, piece {r['piece']}, breaking hold" in text
+
+
 def test_rollout_reads_back_and_matches_the_recording(fitted, tmp_path):
     out = tmp_path / "plan.csv"
     assert main(["rollout", str(fitted), "-o", str(out)]) == 0

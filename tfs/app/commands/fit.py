@@ -43,6 +43,8 @@ def run(args) -> int:
         kw = {"settings": replace(DEFAULT_FIT, proved_pieces=True)} if args.proved_pieces else {}
         model = fit_model(rec, source=str(args.recording), force=args.force, **kw)
         err = relative_rmse(rec.angles_rad, replay(model).theta)
+    blocked = _blocked_report(model)
+    model = replace(model, provenance={**model.provenance, "blocked_robot": blocked})
     save_model(model, args.output)
     pieces = sum(len(dof) for s in model.segments for dof in s.pieces)
     print(f"{args.output}: {len(model.segments)} segments, {pieces} pieces, {model.n_dofs} DOFs, "
@@ -50,4 +52,40 @@ def run(args) -> int:
     for name, e, n in zip(model.joint_names, err, parameter_count(model)):
         print(f"  {name:28s} replay RMSE / range of motion = " + ("(no motion)" if e != e else f"{100 * e:.3f} %")
               + f", {n} parameters")
+    bad = blocked["refuted"] + blocked["open"]
+    print(f"  blocked robot (every hold of each DOF's range, exact): {blocked['counts']['PROVED']} PROVED, "
+          f"{blocked['counts']['REFUTED']} REFUTED, {blocked['counts']['OPEN']} OPEN of {pieces} pieces"
+          + (" (recorded in the model's provenance.blocked_robot; tfs verify MODEL.json has the details)" if bad
+             else ""))
+    for r in bad[:MAX_LISTED]:
+        print(f"    {r['verdict']}: segment {r['segment']}, {r['dof']}, piece {r['piece']}"
+              + (f", breaking hold {r['hold_rad']:.6g} rad" if r.get("hold_rad") is not None else ""))
+    if len(bad) > MAX_LISTED:
+        print(f"    ... and {len(bad) - MAX_LISTED} more")
     return 0
+
+
+MAX_LISTED = 10
+"""Refuted or open pieces ``tfs fit`` lists one by one (all are recorded in the model file)."""
+
+
+def _blocked_report(model) -> dict:
+    """The blocked-robot verdict of every piece (:func:`proofs.pieces.decide_blocked`, the decision
+    ``tfs verify`` makes): counts, and each REFUTED piece with its breaking hold, each OPEN one."""
+    from proofs.pieces import decide_blocked, model_piece_systems
+
+    counts = {"PROVED": 0, "REFUTED": 0, "OPEN": 0}
+    refuted, undecided = [], []
+    for k, name, j, sys_ in model_piece_systems(model):
+        try:
+            verdict, _, witness = decide_blocked(sys_)
+            verdict = verdict.value
+        except Exception:  # noqa: BLE001 - a tool failure is OPEN
+            verdict, witness = "OPEN", None
+        counts[verdict] = counts.get(verdict, 0) + 1
+        row = {"verdict": verdict, "segment": k, "dof": name, "piece": j}
+        if verdict == "REFUTED":
+            refuted.append({**row, "hold_rad": float(witness["hold_rad"])})
+        elif verdict == "OPEN":
+            undecided.append(row)
+    return {"counts": counts, "refuted": refuted, "open": undecided}
