@@ -150,3 +150,16 @@ def test_tampered_pdl_evidence_is_not_proved(pdl_proved, tamper):
     ev["pdl_sigma_intervals"] = ivs
     v = Verdict.REFUTED if tamper == "refuted" else verdict
     assert recheck_blocked(target, v, ev, witness) is not Verdict.PROVED
+
+
+def test_a_non_symmetric_or_off_grid_proposal_proves_nothing():
+    sys = _system((1.0, 6.0))
+    parts = pdl.sigma_parts_float(*_args(sys))
+    C = pdl.propose_coefficients(parts, 1.0, 1.25, 3)
+    bad = C.copy()
+    bad[1, 0, 1] += 2.0 ** -20 * np.abs(C).max()
+    with pytest.raises(ValueError):
+        pdl.bernstein_coefficients(bad, Fraction(1), Fraction(5, 4), *_args(sys))
+    off = C * (1 + 1e-13)
+    with pytest.raises(ValueError):
+        pdl.bernstein_coefficients(off, Fraction(1), Fraction(5, 4), *_args(sys))

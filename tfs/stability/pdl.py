@@ -233,6 +233,8 @@ def bernstein_coefficients(C, lo, hi, w, tau, beta, mu) -> tuple[list, list]:
     Cint = np.rint(Cs)
     if not (np.all(Cint == Cs) and np.abs(Cint).max() < 2.0 ** 53):
         raise ValueError("the coefficients are not on their grid")
+    if not np.array_equal(Cint, np.transpose(Cint, (0, 2, 1))):
+        raise ValueError("the coefficients of P(t) are not symmetric")  # the argument needs P(t) symmetric
     Ci = [[[int(v) for v in row] for row in Cint[k].astype(np.int64).tolist()] for k in range(d + 1)]
     mat = _backend()
     B0m, B1m = mat(B0i), mat(B1i)
@@ -334,7 +336,10 @@ def check_pdl_interval(parts_w, lo, hi, degree: int, *, first: bool, memo: dict 
     C = memo[key] if memo is not None and key in memo else propose_coefficients(parts, key[0], key[1], degree)
     if C is None:
         return False, 0
-    Bs, C0 = bernstein_coefficients(C, lo, hi, w, tau, beta, mu)
+    try:
+        Bs, C0 = bernstein_coefficients(C, lo, hi, w, tau, beta, mu)
+    except ValueError:
+        return False, 0
     checks = 0
     for B in ([C0] if first else []) + Bs:
         checks += 1
