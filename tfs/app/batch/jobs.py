@@ -9,7 +9,8 @@ from __future__ import annotations
 import json
 import time
 
-__all__ = ["fit_settings", "all_mapped_joints", "fit_recording", "fit_job", "verify_job", "compare_job"]
+__all__ = ["fit_settings", "all_mapped_joints", "blocked_report", "fit_recording", "fit_job", "verify_job",
+           "compare_job"]
 
 
 def fit_settings(args) -> dict:
@@ -79,6 +80,39 @@ def all_mapped_joints(path: str, settings: dict) -> list[str]:
     return keep
 
 
+def blocked_report(model) -> dict:
+    """The blocked-robot verdict of every piece (:func:`proofs.pieces.decide_blocked`, the decision ``tfs verify``
+    makes): counts, and each REFUTED piece with its breaking hold, each OPEN one.
+
+    Parameters
+    ----------
+    model : tfs.model.MovementModel
+        The fitted model.
+
+    Returns
+    -------
+    dict
+        ``counts`` (PROVED / REFUTED / OPEN), ``refuted`` (segment, dof, piece, ``hold_rad``), ``open``.
+    """
+    from proofs.pieces import decide_blocked, model_piece_systems
+
+    counts = {"PROVED": 0, "REFUTED": 0, "OPEN": 0}
+    refuted, undecided = [], []
+    for k, name, j, sys_ in model_piece_systems(model):
+        try:
+            verdict, _, witness = decide_blocked(sys_)
+            verdict = verdict.value
+        except Exception:  # noqa: BLE001 - a tool failure is OPEN
+            verdict, witness = "OPEN", None
+        counts[verdict] = counts.get(verdict, 0) + 1
+        row = {"verdict": verdict, "segment": k, "dof": name, "piece": j}
+        if verdict == "REFUTED":
+            refuted.append({**row, "hold_rad": float(witness["hold_rad"])})
+        elif verdict == "OPEN":
+            undecided.append(row)
+    return {"counts": counts, "refuted": refuted, "open": undecided}
+
+
 def fit_recording(path: str, settings: dict):
     """Load a recording and fit its model as ``tfs fit`` does.
 
@@ -112,6 +146,7 @@ def fit_recording(path: str, settings: dict):
         kw = {"settings": replace(DEFAULT_FIT, proved_pieces=True)} if settings["proved_pieces"] else {}
         model = fit_model(rec, source=str(path), force=settings["force"], **kw)
         err = relative_rmse(rec.angles_rad, replay(model).theta)
+    model = replace(model, provenance={**model.provenance, "blocked_robot": blocked_report(model)})
     return model, err
 
 

@@ -54,6 +54,7 @@ def run(args) -> int:
     args.recording = args.recording[0]
     check_outputs([("-o", args.output)], [("RECORDING", args.recording)])
     model, err = fit_recording(args.recording, fit_settings(args))
+    blocked = model.provenance["blocked_robot"]
     save_model(model, args.output)
     pieces = sum(len(dof) for s in model.segments for dof in s.pieces)
     print(f"{args.output}: {len(model.segments)} segments, {pieces} pieces, {model.n_dofs} DOFs, "
@@ -61,5 +62,18 @@ def run(args) -> int:
     for name, e, n in zip(model.joint_names, err, parameter_count(model)):
         print(f"  {name:28s} replay RMSE / range of motion = " + ("(no motion)" if e != e else f"{100 * e:.3f} %")
               + f", {n} parameters")
+    bad = blocked["refuted"] + blocked["open"]
+    print(f"  blocked robot (every hold of each DOF's range, exact): {blocked['counts']['PROVED']} PROVED, "
+          f"{blocked['counts']['REFUTED']} REFUTED, {blocked['counts']['OPEN']} OPEN of {pieces} pieces"
+          + (" (recorded in the model's provenance.blocked_robot; tfs verify MODEL.json has the details)" if bad
+             else ""))
+    for r in bad[:MAX_LISTED]:
+        print(f"    {r['verdict']}: segment {r['segment']}, {r['dof']}, piece {r['piece']}"
+              + (f", breaking hold {r['hold_rad']:.6g} rad" if r.get("hold_rad") is not None else ""))
+    if len(bad) > MAX_LISTED:
+        print(f"    ... and {len(bad) - MAX_LISTED} more")
     return 0
 
+
+MAX_LISTED = 10
+"""Refuted or open pieces ``tfs fit`` lists one by one (all are recorded in the model file)."""
