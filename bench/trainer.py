@@ -1,37 +1,52 @@
-"""Benchmark of the Virtual Trainer (tfs.trainer) on the real datasets; prints one JSON object.
+"""Benchmark of the Virtual Trainer (tfs.trainer) on the real datasets, nested cross-validation; prints one JSON object.
 
-    python bench/trainer.py --json [--data /work/shared/data]
+    python bench/trainer.py --json [--data /work/shared/data] [--plot OUT.png] [--quick]
 
-UI-PRMD Vicon m07-m10, leave-one-subject-out: for each held-out subject the reference (mean, spread and learned
-direction) is built from the other subjects' correct and incorrect executions only; the held-out subject's
-executions are scored. References are over :data:`tfs.datasets.UI_PRMD_TRAINER_JOINTS` (the four arm DOFs and
-the thorax); ``arm_only`` repeats the AUCs and the recognition with the four arm DOFs of the same recordings
-(same frames), so the difference is the thorax alone. Keys:
+**Protocol.** Every choice is made inside each outer fold by an inner leave-one-subject-out loop over the
+training subjects only: the joints (the four arm DOFs, or the arm and the thorax), the learner's l2 (1, 3, 10)
+and, in the ``selected`` run, the normalisation (none, speed, posture, range; :class:`tfs.trainer.TrainerSettings`)
+are the ones with the best pooled inner ROC AUC; the probability's calibration (Platt scaling) and the
+acceptance distance of "none of these" are learned from the same inner held-out executions
+(:mod:`tfs.trainer.calibration`). The outer fold's held-out subject(s) are scored by the reference built from all
+training subjects with those choices. Outer folds: leave-one-subject-out (``loso``, 5 folds) and
+leave-two-subjects-out (``l2so``, 10 folds). The calibration the score uses is the therapist's side only: the
+other subjects' correct and incorrect executions (no repetition of the scored person).
 
-- ``auc_weight_space[mXX]``: ROC AUC correct vs incorrect of the score's deviation s (learned direction);
-- ``auc_weight_space_calibrated[mXX]``: the same for s / s_half (s in units of each fold's learned boundary);
-- ``auc_score[mXX]``: the same for the 0-100 score of :func:`tfs.trainer.compare` (what a user sees);
-- ``auc_weight_space_unsupervised[mXX]``: the same for the unsupervised deviation D (correct demos only);
-- ``auc_trajectory_baseline[mXX]``: joint-angle RMSE to the nearest correct execution of the other subjects after
-  time normalisation (:func:`tfs.trainer.trajectory_rmse`);
-- ``auc_trajectory_learned[mXX]``: the learned baseline in trajectory space (:func:`learned_trajectory_scorer`):
-  the trainer's learner on sampled joint angles instead of weights (same cuts, alignment, z-scoring, l2), so the
-  two differ only in the representation;
-- ``rejected[mXX]``: executions refused with a message (too short for the reference's segments), not scored;
-- ``recognition_accuracy_ui_prmd``: nearest of the four exercise references (other subjects' correct executions) by
-  :func:`tfs.trainer.recognition_distance`, over all held-out executions (correct and incorrect);
-- ``recognition_accuracy_ue_adl``: UE-ADL task (F, A, D, C), references per task and side from the other
-  participants, leave-one-participant-out.
+Keys (``loso`` and ``l2so`` each; mXX per exercise m07-m10 of UI-PRMD Vicon):
+
+- ``auc[family][mXX]``: ROC AUC correct vs incorrect over all outer held-out executions pooled, for
+  ``weight_space`` (the learned deviation s), ``score`` (the 0-100 score, higher = better, negated),
+  ``unsupervised`` (D), ``trajectory_rmse`` (nearest correct execution after time normalisation, joints chosen
+  by the inner loop) and ``trajectory_learned`` (the same learner on sampled angles, its own inner choice of
+  joints and l2);
+- ``auc_folds[family][mXX]``: mean, sd, min, max over the outer folds of each fold's AUC (held-out subjects only);
+- ``chosen[mXX]``: how often each configuration was chosen;
+- ``ece``, ``reliability``: expected calibration error (10 bins) and calibration curve of the probability over
+  all held-out executions of m07-m10; ``brier``;
+- ``recognition``: the nearest of the four references (all held-out executions, correct and incorrect);
+  ``naming``: named right and within the reference's acceptance distance; ``none_of_these_ui_prmd``: UI-PRMD
+  m01-m06 executions of the held-out subjects rejected (nearest beyond its acceptance distance, or not
+  comparable); ``none_of_these_ue_adl``: UE-ADL right-arm trials rejected by the same references (which cannot
+  compare them when they hold the thorax) and ``none_of_these_ue_adl_arm``: by the arm-only run's references;
+- ``ablation``: the LOSO weight-space AUC (pooled, fold mean) and ECE with each normalisation fixed (``none``,
+  ``speed``, ``posture``, ``range``) instead of chosen;
+- ``arm_only``: the whole LOSO table with the joints fixed to the arm (the Kinect comparison's joint set);
+- ``kinect``: Kinect m07-m10 (30 Hz): ``vicon_references`` (arm-only Vicon references of the training subjects
+  scoring the held-out subjects' Kinect executions) and ``kinect_references`` (Kinect references, arm or arm and
+  chest chosen inside), AUC per exercise LOSO and L2SO with fold spread;
+- ``ue_adl_recognition``: UE-ADL task among F, A, D, C references (other participants, default settings).
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import sys
 import time
 import warnings
-from collections import defaultdict
+from collections import Counter, defaultdict
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -41,25 +56,19 @@ from tfs.datasets import UI_PRMD_TRAINER_JOINTS, load_ue_adl, load_ui_prmd
 from tfs.recording import ARM_DOFS_RIGHT
 
 MOVEMENTS = ("m07", "m08", "m09", "m10")
-JOINTS = UI_PRMD_TRAINER_JOINTS["R"]
+OTHER_MOVEMENTS = ("m01", "m02", "m03", "m04", "m05", "m06")
+KINECT_CHEST = ("chest.c0", "chest.c1", "chest.c2")
+VICON_JOINT_SETS = {"arm": ARM_DOFS_RIGHT, "arm+thorax": UI_PRMD_TRAINER_JOINTS["R"]}
+KINECT_JOINT_SETS = {"arm": ARM_DOFS_RIGHT, "arm+chest": ARM_DOFS_RIGHT + KINECT_CHEST}
+L2S = (1.0, 3.0, 10.0)
+NORMALISATIONS = {"none": {}, "speed": {"speed_free": True}, "posture": {"posture_free": True},
+                  "range": {"range_free": True}}
+TRAJECTORY_SAMPLES = 21
+"""Samples per segment and DOF of the learned trajectory-space baseline (about the 20 weights of weight space)."""
 
 
-def auc(pos, neg) -> float:
-    """P(deviation of an incorrect > that of a correct execution), ties count half."""
-    pos, neg = np.asarray(pos, float), np.asarray(neg, float)
-    return float(np.mean(pos[:, None] > neg[None, :]) + 0.5 * np.mean(pos[:, None] == neg[None, :]))
-
-
-def load_prmd(root: Path):
-    recs = []
-    for folder in ("Segmented Movements", "Incorrect Segmented Movements"):
-        for m in MOVEMENTS:
-            for f in sorted((root / "ui-prmd" / folder / "Vicon" / "Angles").glob(f"{m}_*angles*.txt.gz")):
-                try:
-                    recs.append(load_ui_prmd(f, joints=JOINTS))
-                except ValueError:
-                    continue  # m10_s05_e09_inc holds a single frame
-    return recs
+def say(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
 
 
 def moves(r) -> bool:
@@ -67,51 +76,75 @@ def moves(r) -> bool:
     return float(np.ptp(r.angles_rad)) > 0
 
 
+def load_prmd(root: Path, sensor: str, movements, joints):
+    recs = []
+    for folder in ("Segmented Movements", "Incorrect Segmented Movements"):
+        for m in movements:
+            for f in sorted((root / "ui-prmd" / folder / sensor / "Angles").glob(f"{m}_*angles*.txt.gz")):
+                try:
+                    r = load_ui_prmd(f, joints=joints)
+                except ValueError:
+                    continue  # m10_s05_e09_inc holds a single frame
+                if moves(r):
+                    recs.append(r)
+    return recs
+
+
 _FEATURES: dict = {}
+_COUNTS: dict = {}
 
 
-def cached_features(r, n_segments: int, joints) -> T.Features:
-    """:func:`tfs.trainer.features` once per recording, segment count and joints (a recording is scored in one
-    fold and trains the learned trajectory baseline in the four others); a refusal is kept and raised again."""
-    key = (id(r), n_segments, tuple(joints))
+def feats(r, K: int, joints):
+    """:func:`tfs.trainer.features` once per recording, segment count and joints; None when it is refused."""
+    key = (id(r), K, tuple(joints))
     if key not in _FEATURES:
         try:
-            _FEATURES[key] = T.features(r, n_segments, joint_names=joints)
-        except T.TrainerError as exc:
-            _FEATURES[key] = exc
-    got = _FEATURES[key]
-    if isinstance(got, T.TrainerError):
-        raise got
-    return got
+            _FEATURES[key] = T.features(r, K, joint_names=joints)
+        except T.TrainerError:
+            _FEATURES[key] = None
+    return _FEATURES[key]
 
 
-TRAJECTORY_SAMPLES = 21
-"""Samples per segment and DOF of the learned trajectory-space baseline (about the 20 weights of weight space)."""
+def segment_count(recs, joints) -> int:
+    counts = []
+    for r in recs:
+        key = (id(r), tuple(joints))
+        if key not in _COUNTS:
+            try:
+                _COUNTS[key] = T.segment_count([r], joints)
+            except T.TrainerError:
+                _COUNTS[key] = None
+        if _COUNTS[key] is not None:
+            counts.append(_COUNTS[key])
+    vals, cnt = np.unique(counts, return_counts=True)
+    return int(vals[np.argmax(cnt)])
 
 
-def _trajectory_vector(f: T.Features) -> np.ndarray:
-    """Angles on normalised time per segment (TRAJECTORY_SAMPLES each) [rad], then log durations."""
+def split(recs, K, joints):
+    """Features and subjects of the correct and of the incorrect executions that can be cut into K segments."""
+    out = {True: ([], []), False: ([], [])}
+    for r in recs:
+        f = feats(r, K, joints)
+        if f is not None:
+            out[r.info.correct][0].append(f)
+            out[r.info.correct][1].append(r.info.subject)
+    (Fc, gc), (Fi, gi) = out[True], out[False]
+    return Fc, Fi, gc, gi
+
+
+# ---------------------------------------------------------------- the learned baseline in trajectory space
+def _trajectory_vector(f) -> np.ndarray:
     k = np.linspace(0, f.trajectory.shape[1] - 1, TRAJECTORY_SAMPLES).round().astype(int)
     return np.concatenate([f.trajectory[:, k, :].ravel(), np.log(f.duration_s)])
 
 
-def learned_trajectory_scorer(ref: T.Reference, correct, incorrect):
-    """The learned baseline in trajectory space: the trainer's learner (same cuts, cyclic alignment, z-scores
-    against the correct demonstrations, sign-free RMS z per segment and DOF, logistic regression with the same
-    l2) on the sampled joint angles instead of the primitives' weights. Returns f -> deviation."""
+def trajectory_scorer(ref, Fc, Fi, l2):
+    """The trainer's learner (same cuts, alignment, z-scores against the correct executions, sign-free RMS z per
+    segment and DOF, logistic regression) on sampled joint angles instead of weights. Returns f -> deviation."""
     K, D = ref.n_segments, len(ref.joint_names)
     n_angles = K * TRAJECTORY_SAMPLES * D
-
-    def feats(recs):
-        out = []
-        for r in recs:
-            try:
-                out.append(_trajectory_vector(ref.align(cached_features(r, K, ref.joint_names))))
-            except T.TrainerError:
-                continue
-        return np.array(out)
-
-    Vc, Vi = feats(correct), feats(incorrect)
+    Vc = np.array([_trajectory_vector(ref.align(f)) for f in Fc])
+    Vi = np.array([_trajectory_vector(ref.align(f)) for f in Fi])
     floor = np.concatenate([np.full(n_angles, T.SPREAD_FLOORS["start"]), np.full(K, T.SPREAD_FLOORS["timing"])])
     mean, spread = Vc.mean(axis=0), np.maximum(Vc.std(axis=0), floor)
 
@@ -122,68 +155,210 @@ def learned_trajectory_scorer(ref: T.Reference, correct, incorrect):
 
     X = np.array([design(v) for v in np.vstack([Vc, Vi])])
     y = np.concatenate([np.zeros(len(Vc)), np.ones(len(Vi))])
-    w = T.fit_logistic(X, y, ref.settings.l2).weights
-    return lambda f: float(design(_trajectory_vector(f)) @ w)
+    w = T.fit_logistic(X, y, l2).weights
+    return lambda f: float(design(_trajectory_vector(ref.align(f))) @ w)
 
 
-def ui_prmd(recs, joints) -> dict:
-    out = {"auc_weight_space": {}, "auc_weight_space_calibrated": {}, "auc_score": {}, "auc_weight_space_unsupervised": {}, "auc_trajectory_baseline": {},
-           "auc_trajectory_learned": {}, "rejected": {}, "n_scored": {}}
-    subjects = sorted({r.info.subject for r in recs})
-    recog_ok = recog_n = 0
-    for m in MOVEMENTS:
-        learned, calibrated, score, unsup, base, tlearned, cor, rejected = [], [], [], [], [], [], [], []
-        for s in subjects:
-            train = [r for r in recs if r.info.movement == m and r.info.subject != s]
-            test = [r for r in recs if r.info.movement == m and r.info.subject == s]
-            tc = [r for r in train if r.info.correct and moves(r)]
-            ti = [r for r in train if not r.info.correct and moves(r)]
-            ref = T.make_reference(tc, incorrect=ti, name=m, joint_names=joints)
-            trajectory_deviation = learned_trajectory_scorer(ref, tc, ti)
-            for r in test:
-                try:
-                    f = ref.align(cached_features(r, ref.n_segments, ref.joint_names))
-                except T.TrainerError as exc:
-                    rejected.append(f"{Path(r.source).name}: {str(exc).split(': ', 1)[-1][:80]}")
-                    continue
-                learned.append(T.learned_deviation(ref, f))
-                calibrated.append(learned[-1] / ref.s_half)
-                score.append(-T.score_features(ref, f).score)  # higher = worse, as the deviations
-                unsup.append(T.unsupervised_deviation(ref, f))
-                base.append(T.trajectory_rmse(r.select(joints), tc))
-                tlearned.append(trajectory_deviation(f))
-                cor.append(r.info.correct)
-        cor = np.array(cor)
-        for key, v in (("auc_weight_space", learned), ("auc_weight_space_calibrated", calibrated),
-                       ("auc_score", score), ("auc_weight_space_unsupervised", unsup),
-                       ("auc_trajectory_baseline", base), ("auc_trajectory_learned", tlearned)):
-            v = np.array(v)
-            out[key][m] = round(auc(v[~cor], v[cor]), 4)  # 4 places: 0.8996 must not print as 0.9
-        out["rejected"][m] = rejected
-        out["n_scored"][m] = {"correct": int(cor.sum()), "incorrect": int((~cor).sum())}
-    # recognition: references from the other subjects' correct executions
-    for s in subjects:
-        refs = [T.make_reference([r for r in recs if r.info.movement == m and r.info.subject != s and r.info.correct
-                                  and moves(r)], name=m, joint_names=joints) for m in MOVEMENTS]
-        for r in recs:
-            if r.info.subject != s or not moves(r):
-                continue
-            try:
-                best = T.classify(r, refs).reference
-            except T.TrainerError:
-                best = None
-            recog_n += 1
-            recog_ok += int(best is not None and best.name == r.info.movement)
-    out["recognition_accuracy_ui_prmd"] = round(recog_ok / recog_n, 3)
-    out["recognition_n_ui_prmd"] = recog_n
+def trajectory_held_out_auc(Fc, Fi, gc, gi, settings) -> float:
+    F = Fc + Fi
+    y = np.array([False] * len(Fc) + [True] * len(Fi))
+    g = np.array(gc + gi, dtype=object)
+    v = np.full(len(F), np.nan)
+    for mask in T.calibration.folds(g):
+        tc = [f for f, m, lab in zip(F, mask, y) if not m and not lab]
+        ti = [f for f, m, lab in zip(F, mask, y) if not m and lab]
+        ref = T.reference_from_features(tc, name="x", settings=settings)
+        sc = trajectory_scorer(ref, tc, ti, settings.l2)
+        for j in np.flatnonzero(mask):
+            v[j] = sc(F[j])
+    return T.roc_auc(v, y)
+
+
+# ---------------------------------------------------------------- the nested procedure
+def configs(joint_sets, norms):
+    return [(j, l2, n) for j in joint_sets for n in norms for l2 in L2S]
+
+
+def settings_of(cfg):
+    return replace(T.DEFAULT_TRAINER, l2=cfg[1], **NORMALISATIONS[cfg[2]])
+
+
+def fit_fold(train, m, joint_sets, norms, baselines: bool):
+    """The inner loop on the training subjects: the chosen configuration, its calibrated reference, and the
+    trajectory-space baselines with their own inner choices."""
+    best = None
+    for cfg in configs(joint_sets, norms):
+        joints = joint_sets[cfg[0]]
+        K = segment_count([r for r in train if r.info.correct], joints)
+        Fc, Fi, gc, gi = split(train, K, joints)
+        s = settings_of(cfg)
+        held = T.held_out(Fc, Fi, gc, gi, name=m, settings=s)
+        a = T.roc_auc(np.nan_to_num(held.x, nan=0.0), held.incorrect)
+        if best is None or a > best[0] + 1e-12:
+            best = (a, cfg, K, Fc, Fi, held, s)
+    _, cfg, K, Fc, Fi, held, s = best
+    ref = T.calibrate(T.reference_from_features(Fc, Fi, name=m, settings=s), held)
+    out = {"cfg": cfg, "ref": ref}
+    if baselines:
+        # trajectory RMSE: joints by the inner loop; learned trajectory: joints and l2 by its own inner loop
+        rm = None
+        for jn, joints in joint_sets.items():
+            tc = [r for r in train if r.info.correct]
+            subj = sorted({r.info.subject for r in train})
+            v, y = [], []
+            for s_ in subj:
+                refs_ = [r.select(joints) for r in tc if r.info.subject != s_]
+                for r in train:
+                    if r.info.subject == s_:
+                        v.append(T.trajectory_rmse(r.select(joints), refs_))
+                        y.append(not r.info.correct)
+            a = T.roc_auc(v, y)
+            if rm is None or a > rm[0] + 1e-12:
+                rm = (a, jn)
+        out["rmse_joints"] = joint_sets[rm[1]]
+        tl = None
+        for cfg_t in configs(joint_sets, ["none"]):
+            joints = joint_sets[cfg_t[0]]
+            Kt = segment_count([r for r in train if r.info.correct], joints)
+            Fc_t, Fi_t, gc_t, gi_t = split(train, Kt, joints)
+            a = trajectory_held_out_auc(Fc_t, Fi_t, gc_t, gi_t, settings_of(cfg_t))
+            if tl is None or a > tl[0] + 1e-12:
+                tl = (a, cfg_t, Kt, Fc_t, Fi_t)
+        _, cfg_t, Kt, Fc_t, Fi_t = tl
+        ref_t = T.reference_from_features(Fc_t, name=m, settings=settings_of(cfg_t))
+        out["traj"] = (ref_t, trajectory_scorer(ref_t, Fc_t, Fi_t, cfg_t[1]))
     return out
 
 
-def ue_adl(root: Path) -> dict:
-    recs = [load_ue_adl(f) for f in sorted((root / "ue-adl").glob("ADL*/*angles.csv"))]
+def recognise(r, refs):
+    """Nearest reference by recognition distance and whether the recording matches it (None: none comparable)."""
+    best = None
+    for ref in refs:
+        f = feats(r, ref.n_segments, ref.joint_names) if all(j in r.joint_names for j in ref.joint_names) else None
+        if f is None:
+            continue
+        a = ref.align(f)
+        d = T.recognition_distance(ref, a)
+        if best is None or d < best[1]:
+            best = (ref, d, a)
+    if best is None:
+        return None, False
+    return best[0].name, T.matches(best[0], best[2])
+
+
+def recognition_reference(train, m, joints):
+    """The reference of exercise m for recognition and "none of these": default settings, calibrated acceptance."""
+    K = segment_count([r for r in train if r.info.correct], joints)
+    Fc, Fi, gc, gi = split(train, K, joints)
+    held = T.held_out(Fc, Fi, gc, gi, name=m)
+    return T.calibrate(T.reference_from_features(Fc, Fi, name=m), held)
+
+
+def fold_stats(values):
+    v = np.array([x for x in values if np.isfinite(x)])
+    return {"mean": round(float(v.mean()), 4), "sd": round(float(v.std(ddof=1)), 4) if v.size > 1 else 0.0,
+            "min": round(float(v.min()), 4), "max": round(float(v.max()), 4), "n_folds": int(v.size)}
+
+
+def nested(recs, n_out: int, joint_sets, norms, *, others=(), ue_adl=(), baselines=True, score_recs=None,
+           label="", recognition_joints=None):
+    """The outer folds (every n_out-subset of subjects held out). ``score_recs``: recordings scored instead of
+    the held-out subjects' own (another sensor), same subjects."""
+    subjects = sorted({r.info.subject for r in recs})
+    fams = ("weight_space", "score", "unsupervised", "trajectory_rmse", "trajectory_learned") if baselines \
+        else ("weight_space", "score")
+    pooled = {f: {m: ([], []) for m in MOVEMENTS} for f in fams}
+    per_fold = {f: {m: [] for m in MOVEMENTS} for f in fams}
+    chosen = {m: Counter() for m in MOVEMENTS}
+    probs, labels = [], []
+    recog = Counter()
+    rejected = Counter()
+    for k, test in enumerate(itertools.combinations(subjects, n_out)):
+        say(f"  {label} fold {k + 1}: held out {', '.join(test)}")
+        train_all = [r for r in recs if r.info.subject not in test]
+        refs = []
+        for m in MOVEMENTS:
+            fit = fit_fold([r for r in train_all if r.info.movement == m], m, joint_sets, norms, baselines)
+            ref = fit["ref"]
+            if recognition_joints is not None:
+                refs.append(recognition_reference([r for r in train_all if r.info.movement == m], m,
+                                                  recognition_joints))
+            chosen[m]["/".join(map(str, fit["cfg"]))] += 1
+            pool = score_recs if score_recs is not None else recs
+            test_recs = [r for r in pool if r.info.subject in test and r.info.movement == m]
+            vals = defaultdict(list)
+            ys = []
+            for r in test_recs:
+                f = feats(r, ref.n_segments, ref.joint_names)
+                if f is None:
+                    recog["refused"] += 1
+                    continue
+                a = ref.align(f)
+                x = T.learned_deviation(ref, a) / ref.s_half
+                vals["weight_space"].append(x)
+                vals["score"].append(-T.score_features(ref, a).score)
+                p = T.probability_incorrect(ref, x)
+                if p is not None:
+                    probs.append(p)
+                    labels.append(not r.info.correct)
+                if baselines:
+                    vals["unsupervised"].append(T.unsupervised_deviation(ref, a))
+                    tc = [q.select(fit["rmse_joints"]) for q in train_all if q.info.movement == m and q.info.correct]
+                    vals["trajectory_rmse"].append(T.trajectory_rmse(r.select(fit["rmse_joints"]), tc))
+                    ref_t, sc = fit["traj"]
+                    ft = feats(r, ref_t.n_segments, ref_t.joint_names)
+                    vals["trajectory_learned"].append(sc(ft) if ft is not None else np.inf)
+                ys.append(not r.info.correct)
+            for fam in fams:
+                pooled[fam][m][0].extend(vals[fam])
+                pooled[fam][m][1].extend(ys)
+                per_fold[fam][m].append(T.roc_auc(vals[fam], ys))
+        if refs:
+            for r in recs:
+                if r.info.subject in test:
+                    name, ok = recognise(r, refs)
+                    recog["n"] += 1
+                    recog["right"] += int(name == r.info.movement)
+                    recog["named"] += int(name == r.info.movement and ok)
+            for r in others:
+                if r.info.subject in test:
+                    name, ok = recognise(r, refs)
+                    rejected["ui_prmd_n"] += 1
+                    rejected["ui_prmd"] += int(name is None or not ok)
+            for r in ue_adl:
+                name, ok = recognise(r, refs)
+                rejected["ue_adl_n"] += 1
+                rejected["ue_adl"] += int(name is None or not ok)
+    out = {"auc": {f: {m: round(T.roc_auc(*pooled[f][m]), 4) for m in MOVEMENTS} for f in fams},
+           "auc_folds": {f: {m: fold_stats(per_fold[f][m]) for m in MOVEMENTS} for f in fams},
+           "chosen": {m: dict(chosen[m]) for m in MOVEMENTS},
+           "n_scored": {m: {"correct": int(np.sum(~np.array(pooled["weight_space"][m][1]))),
+                            "incorrect": int(np.sum(pooled["weight_space"][m][1]))} for m in MOVEMENTS}}
+    if probs:
+        p, y = np.array(probs), np.array(labels)
+        out["ece"] = round(T.expected_calibration_error(p, y), 4)
+        out["brier"] = round(float(np.mean((p - y) ** 2)), 4)
+        out["reliability"] = [{k: round(v, 3) if isinstance(v, float) else v for k, v in c.items()}
+                              for c in T.reliability_curve(p, y)]
+    if recog["n"]:
+        out["recognition"] = round(recog["right"] / recog["n"], 4)
+        out["naming"] = round(recog["named"] / recog["n"], 4)
+        out["recognition_n"] = recog["n"]
+    if recog["refused"]:
+        out["refused"] = recog["refused"]
+    if rejected["ui_prmd_n"]:
+        out["none_of_these_ui_prmd"] = round(rejected["ui_prmd"] / rejected["ui_prmd_n"], 4)
+        out["none_of_these_ui_prmd_n"] = rejected["ui_prmd_n"]
+    if rejected["ue_adl_n"]:
+        out["none_of_these_ue_adl"] = round(rejected["ue_adl"] / rejected["ue_adl_n"], 4)
+        out["none_of_these_ue_adl_n"] = rejected["ue_adl_n"]
+    out["_probs"] = (probs, labels)
+    return out
+
+
+def ue_adl_recognition(recs) -> dict:
     parts = sorted({r.info.participant for r in recs})
     ok = n = 0
-    confusion = defaultdict(int)
     for p in parts:
         refs = []
         for task in "FADC":
@@ -200,15 +375,41 @@ def ue_adl(root: Path) -> dict:
                 guess = "?"
             n += 1
             ok += int(guess == r.info.task)
-            confusion[f"{r.info.task}->{guess}"] += 1
-    return {"recognition_accuracy_ue_adl": round(ok / n, 3), "recognition_n_ue_adl": n,
-            "confusion_ue_adl": dict(sorted(confusion.items()))}
+    return {"accuracy": round(ok / n, 3), "n": n}
+
+
+def plot_reliability(runs: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(4.5, 4.5))
+    ax.plot([0, 1], [0, 1], color="0.6", lw=1, ls="--", label="perfect calibration")
+    for name, (p, y) in runs.items():
+        c = T.reliability_curve(p, y)
+        ece = T.expected_calibration_error(p, y)
+        ax.plot([b["mean_p"] for b in c], [b["fraction_incorrect"] for b in c], marker="o",
+                label=f"{name} (ECE {ece:.3f})")
+    ax.set_xlabel("predicted P(incorrect), held-out folds")
+    ax.set_ylabel("fraction incorrect")
+    ax.set_title("UI-PRMD Vicon m07-m10, nested CV")
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def strip(d: dict) -> dict:
+    return {k: v for k, v in d.items() if not k.startswith("_")}
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=Path(__file__).resolve().parents[1].parent / "shared" / "data")
     ap.add_argument("--json", action="store_true", help="print one JSON object (default: also one)")
+    ap.add_argument("--plot", type=Path, metavar="OUT.png", help="write the calibration curves (PNG)")
+    ap.add_argument("--quick", action="store_true", help="leave-one-subject-out of the main run only")
     args = ap.parse_args(argv)
     if not (args.data / "ui-prmd").is_dir() or not (args.data / "ue-adl").is_dir():
         print(f"bench/trainer.py: the datasets are not at {args.data} (need ui-prmd/ and ue-adl/); "
@@ -216,13 +417,49 @@ def main(argv=None) -> int:
         return 2
     warnings.simplefilter("ignore")
     t0 = time.perf_counter()
-    recs = load_prmd(args.data)
-    out = {"joints": list(JOINTS), **ui_prmd(recs, JOINTS)}
-    arm = ui_prmd(recs, ARM_DOFS_RIGHT)
-    out["arm_only"] = {k: arm[k] for k in ("auc_weight_space", "auc_score", "auc_weight_space_unsupervised",
-                                           "auc_trajectory_baseline", "auc_trajectory_learned",
-                                           "recognition_accuracy_ui_prmd")}
-    out.update(ue_adl(args.data))
+    joints = VICON_JOINT_SETS["arm+thorax"]
+    recs = load_prmd(args.data, "Vicon", MOVEMENTS, joints)
+    others = load_prmd(args.data, "Vicon", OTHER_MOVEMENTS, joints)
+    adl = [load_ue_adl(f) for f in sorted((args.data / "ue-adl").glob("ADL*/*angles.csv"))]
+    adl_right = [r for r in adl if r.info.side == "R"]
+    say(f"loaded {len(recs)} UI-PRMD m07-m10, {len(others)} m01-m06, {len(adl)} UE-ADL recordings")
+    out: dict = {"protocol": "nested: inner leave-one-subject-out on the training subjects chooses joints, l2 and "
+                             "normalisation; calibration and acceptance distance from the inner held-out scores",
+                 "grid": {"joints": list(VICON_JOINT_SETS), "l2": list(L2S), "normalisation": list(NORMALISATIONS)}}
+    curves = {}
+    for name, n_out in (("loso", 1), ("l2so", 2)):
+        if args.quick and n_out == 2:
+            continue
+        res = nested(recs, n_out, VICON_JOINT_SETS, list(NORMALISATIONS), others=others, ue_adl=adl_right,
+                     label=name, recognition_joints=VICON_JOINT_SETS["arm+thorax"])
+        curves[f"Vicon, {name}"] = res["_probs"]
+        out[name] = strip(res)
+    if not args.quick:
+        arm = nested(recs, 1, {"arm": ARM_DOFS_RIGHT}, list(NORMALISATIONS), others=others, ue_adl=adl_right,
+                     label="arm only", recognition_joints=ARM_DOFS_RIGHT)
+        out["arm_only"] = strip(arm)
+        out["loso"]["none_of_these_ue_adl_arm"] = arm.get("none_of_these_ue_adl")
+        out["ablation"] = {}
+        for norm in NORMALISATIONS:
+            res = nested(recs, 1, VICON_JOINT_SETS, [norm], baselines=False, label=f"normalisation {norm}")
+            out["ablation"][norm] = {k: res[k] for k in ("auc", "ece") if k in res}
+            out["ablation"][norm]["auc_folds_mean"] = {m: res["auc_folds"]["weight_space"][m]["mean"]
+                                                       for m in MOVEMENTS}
+        kin = load_prmd(args.data, "Kinect", MOVEMENTS, ARM_DOFS_RIGHT + KINECT_CHEST)
+        vic_arm = [r.select(ARM_DOFS_RIGHT) for r in recs]
+        out["kinect"] = {"n_recordings": len(kin)}
+        for name, n_out in (("loso", 1), ("l2so", 2)):
+            res_v = nested(vic_arm, n_out, {"arm": ARM_DOFS_RIGHT}, list(NORMALISATIONS), baselines=False,
+                           score_recs=kin, label=f"Vicon refs on Kinect {name}")
+            res_k = nested(kin, n_out, KINECT_JOINT_SETS, list(NORMALISATIONS), baselines=False,
+                           label=f"Kinect refs {name}")
+            out["kinect"][name] = {"vicon_references": strip(res_v), "kinect_references": strip(res_k)}
+            if name == "loso":
+                curves["Kinect refs on Kinect, loso"] = res_k["_probs"]
+        out["ue_adl_recognition"] = ue_adl_recognition(adl)
+    if args.plot is not None:
+        plot_reliability(curves, args.plot)
+        out["plot"] = str(args.plot)
     out["wall_s"] = round(time.perf_counter() - t0, 1)
     print(json.dumps(out, indent=1))
     return 0

@@ -23,7 +23,16 @@ from .io import (
 )
 from .logistic import LogisticFit, fit_logistic
 from .plots import plot_comparison
-from .recognition import RECOGNITION_GROUPS, Recognition, classify, recognition_distance, trajectory_rmse
+from .recognition import (
+    MATCH_GROUPS,
+    RECOGNITION_GROUPS,
+    Recognition,
+    classify,
+    match_z,
+    matches,
+    recognition_distance,
+    trajectory_rmse,
+)
 from .reference import (
     CYCLIC_RATIO,
     GROUPS,
@@ -32,7 +41,19 @@ from .reference import (
     Reference,
     learned_deviation,
     make_reference,
+    reference_from_features,
+    segment_count,
     unsupervised_deviation,
+)
+from .calibration import (
+    HeldOut,
+    calibrate,
+    expected_calibration_error,
+    fit_probability,
+    held_out,
+    probability_incorrect,
+    reliability_curve,
+    roc_auc,
 )
 from .score import D_HALF, OTHER_EXERCISE_D, Comparison, FeatureScore, compare, score_features
 from .settings import DEFAULT_TRAINER, TrainerError, TrainerSettings
@@ -57,6 +78,16 @@ __all__ = [
     "speed_minima_cuts",
     "fit_logistic",
     "make_reference",
+    "reference_from_features",
+    "segment_count",
+    "HeldOut",
+    "held_out",
+    "calibrate",
+    "fit_probability",
+    "probability_incorrect",
+    "expected_calibration_error",
+    "reliability_curve",
+    "roc_auc",
     "compare",
     "describe",
     "classify",
@@ -65,6 +96,9 @@ __all__ = [
     "unsupervised_deviation",
     "score_features",
     "recognition_distance",
+    "match_z",
+    "matches",
+    "MATCH_GROUPS",
     "reference_to_dict",
     "reference_from_dict",
     "save_reference",

@@ -245,12 +245,18 @@ class Features:
         -------
         dict of str to ndarray
             ``shape`` (U in the Gram metric), ``amplitude`` (G), ``start``, ``timing`` (log durations) and
-            ``heading`` (unit vector of each segment's goal displacement, used for recognition).
+            ``heading`` (unit vector of each segment's goal displacement, used for recognition), after the
+            normalisations the settings ask for (``speed_free``, ``posture_free``, ``range_free``).
         """
         L = basis(settings).L
         nrm = np.linalg.norm(self.G, axis=1, keepdims=True)
-        return {"shape": (self.U @ L.T).ravel(), "amplitude": self.G.ravel(), "start": self.start.copy(),
-                "timing": np.log(self.duration_s), "heading": (self.G / np.maximum(nrm, 1e-6)).ravel()}
+        scale = max(float(np.sqrt(np.mean(self.G ** 2))), 1e-6) if settings.range_free else 1.0
+        timing = np.log(self.duration_s)
+        if settings.speed_free:
+            timing = timing - timing.mean()
+        start = np.zeros_like(self.start) if settings.posture_free else self.start.copy()
+        return {"shape": (self.U @ L.T).ravel() / scale, "amplitude": self.G.ravel() / scale, "start": start,
+                "timing": timing, "heading": (self.G / np.maximum(nrm, 1e-6)).ravel()}
 
     def shifted(self, j: int) -> "Features":
         """The same execution started at its segment ``j`` (cyclic shift of the segments; 0: itself).

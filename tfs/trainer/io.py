@@ -18,6 +18,7 @@ from ..model import model_from_dict
 from ..params import PAPER
 from ..recording import Recording
 from ..replay import replay
+from .recognition import MATCH_GROUPS
 from .reference import Reference, make_reference
 from .settings import DEFAULT_TRAINER, TrainerError, TrainerSettings
 
@@ -51,6 +52,8 @@ def reference_to_dict(ref: Reference) -> dict:
             "trajectory": ref.trajectory.tolist(),
             "direction": None if ref.direction is None else ref.direction.tolist(), "s_half": ref.s_half,
             "n_demos": ref.n_demos, "n_incorrect": ref.n_incorrect, "settings": ref.settings.to_dict(),
+            "probability": None if ref.probability is None else [float(v) for v in ref.probability],
+            "accept": None if ref.accept is None else {g: float(v) for g, v in ref.accept.items()},
             "provenance": ref.provenance}
 
 
@@ -105,11 +108,23 @@ def reference_from_dict(data: dict, *, where: str = "reference") -> Reference:
                 raise TrainerError(f"{where}: direction must have {n_design} values")
             if not (isinstance(data.get("s_half"), (int, float)) and data["s_half"] > 0):
                 raise TrainerError(f"{where}: a direction needs s_half > 0")
+        probability = data.get("probability")
+        if probability is not None:
+            probability = tuple(float(v) for v in probability)
+            if len(probability) != 2 or not all(np.isfinite(probability)):
+                raise TrainerError(f"{where}: probability must be two finite numbers (slope, intercept)")
+        accept = data.get("accept")
+        if accept is not None:
+            if not isinstance(accept, dict) or set(accept) != set(MATCH_GROUPS) or not all(
+                    isinstance(v, (int, float)) and np.isfinite(v) and v > 0 for v in accept.values()):
+                raise TrainerError(f"{where}: accept must map {', '.join(MATCH_GROUPS)} to positive numbers, or be null")
+            accept = {g: float(accept[g]) for g in MATCH_GROUPS}
         return Reference(name=str(data["name"]), joint_names=names, n_segments=K, mean=mean, spread=spread,
                          trajectory=np.asarray(data["trajectory"], dtype=float), direction=direction,
                          s_half=data.get("s_half"), n_demos=int(data["n_demos"]),
                          n_incorrect=int(data.get("n_incorrect", 0)), settings=settings,
-                         cyclic=bool(data.get("cyclic", False)),
+                         cyclic=bool(data.get("cyclic", False)), probability=probability,
+                         accept=accept,
                          provenance=dict(data.get("provenance", {})))
     except (KeyError, TypeError) as exc:
         raise TrainerError(f"{where}: malformed reference ({exc!r})") from None

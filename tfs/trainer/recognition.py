@@ -2,7 +2,8 @@ r"""Which exercise a recording is (:func:`classify`), and the trajectory-space b
 
 Recognition takes the reference with the smallest :func:`recognition_distance`, the RMS z of shape, start posture
 and heading (the unit vector of each segment's goal displacement), among the references whose joints the
-recording has and whose segments it can hold. Amplitude and timing are left out: an incorrect execution with a
+recording has and whose segments it can hold; the recording matches none of them ("none of these") when it is
+outside the nearest one's acceptance (:func:`matches`). Amplitude and timing are left out: an incorrect execution with a
 smaller range of motion is still the same exercise, and the heading (the plane of movement) tells exercises
 apart whatever the range.
 """
@@ -19,12 +20,17 @@ from .features import Features, features
 from .reference import Reference
 from .settings import TrainerError
 
-__all__ = ["RECOGNITION_GROUPS", "Recognition", "recognition_distance", "classify", "trajectory_rmse"]
+__all__ = ["RECOGNITION_GROUPS", "MATCH_GROUPS", "Recognition", "recognition_distance", "match_z", "matches",
+           "classify", "trajectory_rmse"]
 
 RECOGNITION_GROUPS = ("shape", "start", "heading")
 """Feature groups of the recognition distance (:func:`recognition_distance`): the course, the start posture and
 the direction of movement, not its size or speed (an incorrect execution with a smaller range of motion is still
 the same exercise)."""
+
+MATCH_GROUPS = ("start", "heading")
+"""Feature groups of "none of these" (:func:`matches`): a recording matches a reference when its RMS z in each
+is within the reference's ``accept`` (learned from held-out executions, :mod:`tfs.trainer.calibration`)."""
 
 
 @dataclass(frozen=True)
@@ -37,10 +43,17 @@ class Recognition:
         The nearest reference.
     distance : float
         Its recognition distance (:func:`recognition_distance`, in spreads of its demonstrations).
+    matches : bool
+        The recording is an execution of that exercise (:func:`matches`); False: it matches none of the
+        references, and ``reference`` is only the nearest guess.
+    match_z : dict of str to float
+        :func:`match_z` against the nearest reference.
     """
 
     reference: Reference
     distance: float
+    matches: bool = True
+    match_z: dict | None = None
 
 
 def recognition_distance(ref: Reference, f: Features) -> float:
@@ -62,6 +75,49 @@ def recognition_distance(ref: Reference, f: Features) -> float:
     return float(np.mean([np.sqrt(np.mean(z[g] ** 2)) for g in RECOGNITION_GROUPS]))
 
 
+def match_z(ref: Reference, f: Features) -> dict:
+    r"""The RMS z-score of ``f`` in each of :data:`MATCH_GROUPS`: how far the recording is from the exercise in
+    its start posture and its direction of movement.
+
+    A movement of another exercise can be near in the mean (:func:`recognition_distance`) and far in one group
+    (a squat moves the arm little and in another direction: its heading is 4-5 spreads off a shoulder
+    rotation's, whose start posture it shares); "none of these" compares each with the reference's ``accept``.
+
+    Parameters
+    ----------
+    ref : Reference
+    f : Features
+        Aligned to ``ref`` (:meth:`Reference.align`).
+
+    Returns
+    -------
+    dict of str to float
+        Group to :math:`\sqrt{\overline{z_g^2}}`.
+    """
+    z = ref.z(f, MATCH_GROUPS)
+    return {g: float(np.sqrt(np.mean(z[g] ** 2))) for g in MATCH_GROUPS}
+
+
+def matches(ref: Reference, f: Features) -> bool:
+    """Whether ``f`` is an execution of ``ref``'s exercise: every :func:`match_z` within ``ref.accept``.
+
+    Parameters
+    ----------
+    ref : Reference
+        A reference without ``accept`` (not calibrated) accepts everything.
+    f : Features
+        Aligned to ``ref``.
+
+    Returns
+    -------
+    bool
+    """
+    if ref.accept is None:
+        return True
+    mz = match_z(ref, f)
+    return all(mz[g] <= ref.accept[g] for g in MATCH_GROUPS)
+
+
 def classify(recording, references: Sequence[Reference]) -> Recognition:
     """The reference closest to ``recording`` by :func:`recognition_distance` (each reference's cyclic alignment).
 
@@ -76,26 +132,28 @@ def classify(recording, references: Sequence[Reference]) -> Recognition:
     Returns
     -------
     Recognition
-        The nearest reference and its recognition distance.
+        The nearest reference, its recognition distance, and whether the recording matches it ("none of
+        these" when not).
 
     Raises
     ------
     TrainerError
         No reference can be compared with the recording (the message gives the first reasons).
     """
-    best, best_d, reasons = None, math.inf, []
+    best, best_d, best_f, reasons = None, math.inf, None, []
     for ref in references:
         try:
             f = features(recording, ref.n_segments, joint_names=ref.joint_names, settings=ref.settings)
         except TrainerError as exc:
             reasons.append(f"{ref.name}: {exc}")
             continue
-        d = recognition_distance(ref, ref.align(f))
+        f = ref.align(f)
+        d = recognition_distance(ref, f)
         if d < best_d:
-            best, best_d = ref, d
+            best, best_d, best_f = ref, d, f
     if best is None:
         raise TrainerError("no reference can be compared with this recording: " + "; ".join(reasons[:5]))
-    return Recognition(reference=best, distance=best_d)
+    return Recognition(reference=best, distance=best_d, matches=matches(best, best_f), match_z=match_z(best, best_f))
 
 
 def trajectory_rmse(recording, references: Sequence, *, n_grid: int = 101) -> float:

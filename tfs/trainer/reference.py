@@ -45,7 +45,7 @@ from .logistic import fit_logistic
 from .settings import DEFAULT_TRAINER, TrainerError, TrainerSettings
 
 __all__ = ["GROUPS", "SPREAD_FLOORS", "HEADING_FLOOR", "CYCLIC_RATIO", "Reference", "unsupervised_deviation",
-           "learned_deviation", "make_reference"]
+           "learned_deviation", "make_reference", "reference_from_features", "segment_count"]
 
 SPREAD_FLOORS = {"shape": math.radians(1.0), "amplitude": math.radians(5.0), "start": math.radians(5.0),
                  "timing": math.log(1.15)}
@@ -98,6 +98,13 @@ class Reference:
     cyclic : bool
         A closed cycle: a recording is compared in the cyclic shift of its segments that fits best
         (:meth:`align`).
+    probability : tuple of float or None
+        (a, b) of the calibrated probability that an execution is incorrect, :math:`\\sigma(a\\, s / s_{half} + b)`,
+        fitted on held-out executions (:mod:`tfs.trainer.calibration`); None when not calibrated.
+    accept : dict of str to float or None
+        Per group of :data:`tfs.trainer.recognition.MATCH_GROUPS`, the largest RMS z of an execution of this
+        exercise (:mod:`tfs.trainer.calibration`): a recording beyond it in any group is not this exercise
+        ("none of these"); None: everything is accepted.
     """
 
     name: str
@@ -113,6 +120,8 @@ class Reference:
     settings: TrainerSettings = field(default=DEFAULT_TRAINER)
     provenance: dict = field(default_factory=dict)
     cyclic: bool = False
+    probability: tuple | None = None
+    accept: dict | None = None
 
     def z(self, f: Features, groups: Sequence[str] = GROUPS) -> dict:
         """z-scores of the features of ``f``, :math:`z_g = (v_g - \\bar v_g) / \\sigma_g`.
@@ -220,6 +229,37 @@ def unsupervised_deviation(ref: Reference, f: Features) -> float:
     return float(np.mean([np.sqrt(np.mean(z[g] ** 2)) for g in GROUPS]))
 
 
+def segment_count(correct: Sequence, joint_names: Sequence[str]) -> int:
+    """K of a reference: the most common count of the paper's zero-velocity segmentation over ``correct``.
+
+    Parameters
+    ----------
+    correct : sequence of Recording
+        Correct demonstrations.
+    joint_names : sequence of str
+        The DOFs the segmentation looks at.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    TrainerError
+        None of the demonstrations can be segmented.
+    """
+    counts = []
+    for r in correct:
+        try:
+            counts.append(segment(np.asarray(r.select(tuple(joint_names)).angles_rad), r.rate_hz).n_segments)
+        except ValueError:
+            continue
+    if not counts:
+        raise TrainerError("none of the correct demonstrations can be segmented")
+    vals, cnt = np.unique(counts, return_counts=True)
+    return int(vals[np.argmax(cnt)])
+
+
 def make_reference(correct: Sequence, *, incorrect: Sequence = (), name: str | None = None,
                    n_segments: int | None = None, joint_names: Sequence[str] | None = None,
                    settings: TrainerSettings = DEFAULT_TRAINER) -> Reference:
@@ -234,8 +274,7 @@ def make_reference(correct: Sequence, *, incorrect: Sequence = (), name: str | N
     name : str, optional
         The exercise's name (default from the first recording's dataset info, else ``'exercise'``).
     n_segments : int, optional
-        K (default: the most common count of the paper's zero-velocity segmentation over the correct
-        demonstrations).
+        K (default: :func:`segment_count` of the correct demonstrations).
     joint_names : sequence of str, optional
         DOFs to use (default the first recording's).
     settings : TrainerSettings
@@ -256,16 +295,7 @@ def make_reference(correct: Sequence, *, incorrect: Sequence = (), name: str | N
         raise TrainerError("make_reference needs at least one correct demonstration")
     names = tuple(joint_names) if joint_names is not None else tuple(correct[0].joint_names)
     if n_segments is None:
-        counts = []
-        for r in correct:
-            try:
-                counts.append(segment(np.asarray(r.select(names).angles_rad), r.rate_hz).n_segments)
-            except ValueError:
-                continue
-        if not counts:
-            raise TrainerError("none of the correct demonstrations can be segmented")
-        vals, cnt = np.unique(counts, return_counts=True)
-        n_segments = int(vals[np.argmax(cnt)])
+        n_segments = segment_count(correct, names)
     F, skipped = [], []
     for r in correct:
         try:
@@ -277,6 +307,45 @@ def make_reference(correct: Sequence, *, incorrect: Sequence = (), name: str | N
     if not F:
         raise TrainerError("none of the correct demonstrations can be cut into "
                            f"{n_segments} segment(s): {skipped[0]}")
+    Fi = []
+    for r in incorrect:
+        try:
+            Fi.append(features(r, n_segments, joint_names=names, settings=settings))
+        except TrainerError:
+            continue  # an incorrect execution that cannot even be cut teaches no direction
+    if name is None:
+        info = getattr(correct[0], "info", None)
+        name = getattr(info, "movement", None) or getattr(info, "task_name", None) or "exercise"
+    return reference_from_features(F, Fi, name=str(name), settings=settings,
+                                   provenance={"sources": [str(getattr(r, "source", "")) for r in correct],
+                                               "skipped": skipped, "software": f"tfs {__version__}"})
+
+
+def reference_from_features(correct: Sequence[Features], incorrect: Sequence[Features] = (), *, name: str,
+                            settings: TrainerSettings = DEFAULT_TRAINER, provenance: dict | None = None) -> Reference:
+    """The reference of already fitted features (what :func:`make_reference` does after cutting and fitting).
+
+    Parameters
+    ----------
+    correct : sequence of Features
+        Correct demonstrations, same joints and segment count (at least one).
+    incorrect : sequence of Features
+        Incorrect executions (a direction is learned with at least two of each).
+    name : str
+        The exercise.
+    settings : TrainerSettings
+        The representation the features were fitted with, and the learner's l2.
+    provenance : dict, optional
+        Sources and notes stored with the reference.
+
+    Returns
+    -------
+    Reference
+    """
+    F = list(correct)
+    if not F:
+        raise TrainerError("a reference needs at least one correct demonstration")
+    names, n_segments = F[0].joint_names, F[0].n_segments
     floors = dict(SPREAD_FLOORS, heading=HEADING_FLOOR)
 
     def stats(FF):
@@ -292,18 +361,13 @@ def make_reference(correct: Sequence, *, incorrect: Sequence = (), name: str | N
     # closed cycle: the net displacement over all segments is small against the largest segment's
     ratios = [np.linalg.norm(f.G.sum(axis=0)) / max(float(np.max(np.linalg.norm(f.G, axis=1))), 1e-9) for f in F]
     cyclic = bool(n_segments >= 2 and float(np.median(ratios)) < CYCLIC_RATIO)
-    if name is None:
-        info = getattr(correct[0], "info", None)
-        name = getattr(info, "movement", None) or getattr(info, "task_name", None) or "exercise"
     mean, spread = stats(F)
-    ref = Reference(name=str(name), joint_names=names, n_segments=int(n_segments), mean=mean, spread=spread,
+    ref = Reference(name=str(name), joint_names=tuple(names), n_segments=int(n_segments), mean=mean, spread=spread,
                     trajectory=np.mean([f.trajectory for f in F], axis=0), n_demos=len(F), settings=settings,
-                    cyclic=cyclic,
-                    provenance={"sources": [str(getattr(r, "source", "")) for r in correct],
-                                "skipped": skipped, "software": f"tfs {__version__}"})
+                    cyclic=cyclic, provenance=dict(provenance or {}))
+    F0 = F
     if cyclic:
         # demonstrations started from either end of the cycle: align them to the reference, re-average (3 rounds)
-        F0 = F
         for _ in range(3):
             A = [ref.align(f) for f in F0]
             if [a.shift for a in A] == [f.shift for f in F]:
@@ -311,23 +375,16 @@ def make_reference(correct: Sequence, *, incorrect: Sequence = (), name: str | N
             F = A
             mean, spread = stats(F)
             ref = replace(ref, mean=mean, spread=spread, trajectory=np.mean([f.trajectory for f in F], axis=0))
-    incorrect = list(incorrect)
-    if incorrect:
-        Fi = []
-        for r in incorrect:
-            try:
-                Fi.append(ref.align(features(r, n_segments, joint_names=names, settings=settings)))
-            except TrainerError:
-                continue  # an incorrect execution that cannot even be cut teaches no direction
-        if len(Fi) >= 2 and len(F) >= 2:
-            F = [ref.align(f) for f in F0] if cyclic else F
-            Zc = np.array([_design(ref, ref.z(f)) for f in F])
-            Zi = np.array([_design(ref, ref.z(f)) for f in Fi])
-            X = np.vstack([Zc, Zi])
-            y = np.concatenate([np.zeros(len(Zc)), np.ones(len(Zi))])
-            w = fit_logistic(X, y, settings.l2).weights
-            sc, si = float(np.median(Zc @ w)), float(np.median(Zi @ w))
-            s_half = 0.5 * (sc + si)
-            if s_half > 0:
-                ref = replace(ref, direction=w, s_half=s_half, n_incorrect=len(Fi))
+    Fi = [ref.align(f) for f in incorrect]
+    if len(Fi) >= 2 and len(F) >= 2:
+        F = [ref.align(f) for f in F0] if cyclic else F
+        Zc = np.array([_design(ref, ref.z(f)) for f in F])
+        Zi = np.array([_design(ref, ref.z(f)) for f in Fi])
+        X = np.vstack([Zc, Zi])
+        y = np.concatenate([np.zeros(len(Zc)), np.ones(len(Zi))])
+        w = fit_logistic(X, y, settings.l2).weights
+        sc, si = float(np.median(Zc @ w)), float(np.median(Zi @ w))
+        s_half = 0.5 * (sc + si)
+        if s_half > 0:
+            ref = replace(ref, direction=w, s_half=s_half, n_incorrect=len(Fi))
     return ref

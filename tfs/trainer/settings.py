@@ -36,6 +36,14 @@ class TrainerSettings:
         Gain of the primitives relative to the goal, :math:`\\epsilon = \\epsilon_{rel} G^2` (scale-invariant).
     l2 : float
         Regularisation of the learned direction (logistic regression on the z-scored features).
+    speed_free : bool
+        Normalise the person's speed: the timing features are the log segment durations minus their mean over
+        the segments (the share of each segment is kept, the overall duration is not a deviation).
+    posture_free : bool
+        Normalise the person's posture: the start posture is not a feature (its z-scores are 0).
+    range_free : bool
+        Normalise the person's range of motion: goals and shape are divided by the RMS goal displacement of the
+        execution (a smaller range is then no deviation, only its distribution over DOFs and segments).
     """
 
     n_grid: int = 101
@@ -45,6 +53,9 @@ class TrainerSettings:
     min_segment_s: float = 0.3
     eps_rel: float = 0.005
     l2: float = 3.0
+    speed_free: bool = False
+    posture_free: bool = False
+    range_free: bool = False
 
     def __post_init__(self) -> None:
         if isinstance(self.n_grid, bool) or not isinstance(self.n_grid, int) or self.n_grid < 25:
@@ -57,6 +68,10 @@ class TrainerSettings:
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or v < 0:
                 raise TrainerError(f"TrainerSettings.{name} must be a number >= 0, got {v!r}")
+
+        for name in ("speed_free", "posture_free", "range_free"):
+            if not isinstance(getattr(self, name), bool):
+                raise TrainerError(f"TrainerSettings.{name} must be true or false, got {getattr(self, name)!r}")
 
     def to_dict(self) -> dict:
         """The settings as a JSON object (field name to value)."""
