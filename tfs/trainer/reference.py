@@ -262,8 +262,13 @@ def segment_count(correct: Sequence, joint_names: Sequence[str]) -> int:
 
 def make_reference(correct: Sequence, *, incorrect: Sequence = (), name: str | None = None,
                    n_segments: int | None = None, joint_names: Sequence[str] | None = None,
-                   settings: TrainerSettings = DEFAULT_TRAINER) -> Reference:
+                   settings: TrainerSettings = DEFAULT_TRAINER, calibrate: bool = True) -> Reference:
     """Build a reference from one or several correct demonstrations (and optionally incorrect executions).
+
+    With at least three demonstrations the reference also learns, from executions it scores without their
+    person (:func:`tfs.trainer.calibration.held_out`: leave-one-subject-out when the recordings name their
+    subjects, else three folds), its acceptance ("none of these") and, with incorrect executions, the
+    calibrated probability that an execution is incorrect (:func:`tfs.trainer.calibration.calibrate`).
 
     Parameters
     ----------
@@ -279,6 +284,8 @@ def make_reference(correct: Sequence, *, incorrect: Sequence = (), name: str | N
         DOFs to use (default the first recording's).
     settings : TrainerSettings
         The representation and the learner's l2.
+    calibrate : bool
+        Learn the acceptance and the probability (with at least three usable demonstrations).
 
     Returns
     -------
@@ -296,10 +303,11 @@ def make_reference(correct: Sequence, *, incorrect: Sequence = (), name: str | N
     names = tuple(joint_names) if joint_names is not None else tuple(correct[0].joint_names)
     if n_segments is None:
         n_segments = segment_count(correct, names)
-    F, skipped = [], []
-    for r in correct:
+    F, skipped, gc = [], [], []
+    for j, r in enumerate(correct):
         try:
             F.append(features(r, n_segments, joint_names=names, settings=settings))
+            gc.append(_person(r, j))
         except TrainerError as exc:
             if len(correct) == 1:
                 raise
@@ -307,18 +315,33 @@ def make_reference(correct: Sequence, *, incorrect: Sequence = (), name: str | N
     if not F:
         raise TrainerError("none of the correct demonstrations can be cut into "
                            f"{n_segments} segment(s): {skipped[0]}")
-    Fi = []
-    for r in incorrect:
+    Fi, gi = [], []
+    for j, r in enumerate(incorrect):
         try:
             Fi.append(features(r, n_segments, joint_names=names, settings=settings))
+            gi.append(_person(r, len(correct) + j))
         except TrainerError:
             continue  # an incorrect execution that cannot even be cut teaches no direction
     if name is None:
         info = getattr(correct[0], "info", None)
         name = getattr(info, "movement", None) or getattr(info, "task_name", None) or "exercise"
-    return reference_from_features(F, Fi, name=str(name), settings=settings,
-                                   provenance={"sources": [str(getattr(r, "source", "")) for r in correct],
-                                               "skipped": skipped, "software": f"tfs {__version__}"})
+    sensors = sorted({str(getattr(getattr(r, "info", None), "sensor", None) or "unknown") for r in correct})
+    ref = reference_from_features(F, Fi, name=str(name), settings=settings,
+                                  provenance={"sources": [str(getattr(r, "source", "")) for r in correct],
+                                              "skipped": skipped, "software": f"tfs {__version__}",
+                                              "sensor": ",".join(sensors)})
+    if calibrate and len(F) >= 3:
+        from .calibration import calibrate as _calibrate, held_out
+
+        ref = _calibrate(ref, held_out(F, Fi, gc, gi, name=ref.name, settings=settings))
+    return ref
+
+
+def _person(recording, j: int) -> str:
+    """The person of a recording for leaving people out (dataset subject or participant; else the j-th file)."""
+    info = getattr(recording, "info", None)
+    who = getattr(info, "subject", None) or getattr(info, "participant", None)
+    return str(who) if who else f"recording {j}"
 
 
 def reference_from_features(correct: Sequence[Features], incorrect: Sequence[Features] = (), *, name: str,

@@ -20,8 +20,9 @@ from typing import Sequence
 
 import numpy as np
 
+from .calibration import probability_incorrect
 from .features import Features, features
-from .recognition import classify
+from .recognition import classify, match_z, matches
 from .reference import Reference, learned_deviation, unsupervised_deviation
 from .settings import TrainerError
 from .wording import describe
@@ -59,6 +60,12 @@ class Comparison:
         The findings in words, largest first.
     features : Features
         Of the recording, aligned to the reference.
+    probability_incorrect : float or None
+        Calibrated probability that the execution is incorrect (None: the reference holds no calibration).
+    matches : bool
+        Inside the reference's acceptance (:func:`tfs.trainer.recognition.matches`; True when not calibrated).
+    notes : tuple of str
+        Caveats of this comparison (e.g. a recording from another sensor than the reference's).
     """
 
     score: float
@@ -70,14 +77,18 @@ class Comparison:
     per_segment: list
     deviations: tuple
     features: Features
+    probability_incorrect: float | None = None
+    matches: bool = True
+    notes: tuple = ()
 
     def to_dict(self) -> dict:
         """The comparison as a JSON object (what ``tfs compare --json`` prints)."""
-        return {"score": self.score, "reference": self.reference_name, "method": self.method,
+        return {"score": self.score, "probability_incorrect": self.probability_incorrect,
+                "reference": self.reference_name, "method": self.method,
                 "deviation": self.deviation, "unsupervised_deviation": self.unsupervised_d,
                 "per_dof": self.per_dof, "per_segment": self.per_segment,
                 "deviations": [d.to_dict() for d in self.deviations],
-                "cuts_s": self.features.cuts_s.tolist()}
+                "cuts_s": self.features.cuts_s.tolist(), "matches": self.matches, "notes": list(self.notes)}
 
 
 @dataclass(frozen=True)
@@ -138,27 +149,62 @@ def compare(reference: Reference, recording, *, references: Sequence[Reference] 
     ------
     TrainerError
         Other joints, too short for the reference's segments, no movement, or another exercise (unsupervised
-        deviation above :data:`OTHER_EXERCISE_D`).
+        deviation above :data:`OTHER_EXERCISE_D`, or, given ``references``, not named as this exercise by
+        :func:`tfs.trainer.recognition.classify`); the message names the classifier's guess among ``references``.
     """
-    f = reference.align(features(recording, reference.n_segments, joint_names=reference.joint_names,
-                                 settings=reference.settings))
-    D = unsupervised_deviation(reference, f)
     where = getattr(recording, "source", "recording")
+    try:
+        f = reference.align(features(recording, reference.n_segments, joint_names=reference.joint_names,
+                                     settings=reference.settings))
+    except TrainerError as exc:
+        raise TrainerError(f"{exc}{_guess(recording, references)}") from None
+    D = unsupervised_deviation(reference, f)
     if D > OTHER_EXERCISE_D:
-        guess = ""
+        raise TrainerError(f"{where}: this does not look like {reference.name!r}: its deviation is {D:.1f} "
+                           f"spreads of the reference's demonstrations (above {OTHER_EXERCISE_D:g})"
+                           f"{_guess(recording, references)}. Compare it with the reference of the exercise it is")
+    notes = []
+    inside = matches(reference, f)
+    if not inside:
+        mz = match_z(reference, f)
+        far = ", ".join(f"{g} {mz[g]:.1f} spreads (accepts {reference.accept[g]:.1f})" for g in mz
+                        if mz[g] > reference.accept[g])
         if references:
             try:
                 best = classify(recording, references)
-                guess = (f"; it is closest to reference {best.reference.name!r} (recognition distance "
-                         f"{best.distance:.1f})")
             except TrainerError:
-                guess = "; none of the other references fits it either"
-        raise TrainerError(f"{where}: this does not look like {reference.name!r}: its deviation is {D:.1f} "
-                           f"spreads of the reference's demonstrations (above {OTHER_EXERCISE_D:g}){guess}. "
-                           "Compare it with the reference of the exercise it is")
+                best = None
+            if best is None or not best.matches or best.reference.name != reference.name:
+                raise TrainerError(f"{where}: this is not an execution of {reference.name!r}: {far}"
+                                   f"{_guess(recording, references)}. Compare it with the reference of the "
+                                   "exercise it is")
+        notes.append(f"outside the acceptance of {reference.name!r} ({far}): it may be another exercise; "
+                     "pass --references to check")
     z = reference.z(f)
     s = score_features(reference, f)
     words = describe(reference, f, z)
+    p = None
+    if s.method == "learned" and reference.probability is not None:
+        p = probability_incorrect(reference, s.deviation / reference.s_half)
+    sensor = getattr(getattr(recording, "info", None), "sensor", None)
+    ref_sensor = reference.provenance.get("sensor")
+    if sensor and ref_sensor and ref_sensor != "unknown" and sensor not in str(ref_sensor).split(","):
+        notes.append(f"the reference was recorded with {ref_sensor}, this recording with {sensor}: scores across "
+                     "sensors are less reliable (docs/measurements/trainer.md)")
     return Comparison(score=float(np.clip(s.score, 0.0, 100.0)), deviation=float(s.deviation), unsupervised_d=D,
                       method=s.method, reference_name=reference.name, per_dof=words.per_dof,
-                      per_segment=words.per_segment, deviations=words.deviations, features=f)
+                      per_segment=words.per_segment, deviations=words.deviations, features=f,
+                      probability_incorrect=p, matches=inside, notes=tuple(notes))
+
+
+def _guess(recording, references: Sequence[Reference]) -> str:
+    """The classifier's nearest guess among ``references``, as the end of a refusal message ('' without any)."""
+    if not references:
+        return ""
+    try:
+        best = classify(recording, references)
+    except TrainerError:
+        return "; none of the references can be compared with it either"
+    verdict = "an execution of it" if best.matches else "but outside its acceptance too: none of these"
+    return (f"; it is closest to reference {best.reference.name!r} (recognition distance {best.distance:.1f}), "
+            f"{verdict}")

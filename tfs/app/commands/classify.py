@@ -1,4 +1,8 @@
-"""``tfs classify RECORDING --references DIR [--json]``: which exercise this is, by the nearest reference."""
+"""``tfs classify RECORDING --references DIR [--json]``: which exercise this is, by the nearest reference.
+
+A recording outside the nearest reference's acceptance (calibrated references, :mod:`tfs.trainer.calibration`)
+matches none of them: the answer is "none of these", with the nearest guess named (``exercise`` null in JSON).
+"""
 
 from __future__ import annotations
 
@@ -27,8 +31,15 @@ def run(args) -> int:
     names = list(dict.fromkeys(j for ref in refs for j in ref.joint_names))
     rec = load_recording_for(args.recording, names)
     found = T.classify(rec, refs)
+    name = found.reference.name
     if args.json:
-        print(json.dumps({"exercise": found.reference.name, "recognition_distance": found.distance}))
+        print(json.dumps({"exercise": name if found.matches else None, "nearest": name, "matches": found.matches,
+                          "recognition_distance": found.distance, "match_z": found.match_z}))
+    elif found.matches:
+        print(f"{rec.source}: {name} (recognition distance {found.distance:.2f})")
     else:
-        print(f"{rec.source}: {found.reference.name} (recognition distance {found.distance:.2f})")
+        far = ", ".join(f"{g} {v:.1f} spreads (accepts {found.reference.accept[g]:.1f})"
+                        for g, v in found.match_z.items() if v > found.reference.accept[g])
+        print(f"{rec.source}: none of these references; the nearest is {name} (recognition distance "
+              f"{found.distance:.2f}; {far})")
     return 0

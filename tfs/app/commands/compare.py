@@ -4,8 +4,11 @@
 builds a reference from correct demonstrations (and, optionally, incorrect executions to learn from), over the
 recordings' default joints or the named ones (a UI-PRMD file gives any column by name: ``--joints ui-prmd``
 is the arm and the thorax, :data:`tfs.datasets.UI_PRMD_TRAINER_JOINTS`). The recording to score is loaded with
-the reference's joints. REFERENCE may also be a ``tfs fit`` model file (a one-demonstration reference). Exit
-status 0 when scored, 1 on a clear refusal.
+the reference's joints. REFERENCE may also be a ``tfs fit`` model file (a one-demonstration reference). A
+reference of at least three demonstrations is calibrated on held-out people (:mod:`tfs.trainer.calibration`):
+the score is printed with the probability that the execution is incorrect, and a recording that is no execution
+of the exercise is refused ("none of these") with the nearest of ``--references``. Exit status 0 when scored, 1
+on a clear refusal.
 """
 
 from __future__ import annotations
@@ -53,8 +56,14 @@ def run(args) -> int:
         with blame("REC", " ".join(map(str, args.paths))):
             ref = T.make_reference(recs, incorrect=incorrect, name=args.name)
         T.save_reference(ref, args.make_reference)
+        calibrated = []
+        if ref.probability is not None:
+            calibrated.append("probability of an incorrect execution")
+        if ref.accept is not None:
+            calibrated.append("acceptance (none of these)")
         print(f"wrote {args.make_reference}: reference {ref.name!r} from {ref.n_demos} demonstration(s), "
-              f"{ref.n_segments} segment(s), joints {', '.join(ref.joint_names)}")
+              f"{ref.n_segments} segment(s), joints {', '.join(ref.joint_names)}"
+              + (f"; calibrated on held-out people: {', '.join(calibrated)}" if calibrated else ""))
         return 0
     if len(args.paths) != 2:
         raise UsageError("give REFERENCE.json RECORDING (or --make-reference OUT.json REC ...)")
@@ -70,8 +79,12 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(result.to_dict(), indent=1, allow_nan=False))
         return 0
+    prob = "" if result.probability_incorrect is None else \
+        f", probability incorrect {result.probability_incorrect:.2f}"
     print(f"{rec.source}: score {result.score:.0f} / 100 against {ref.name!r} ({result.method} deviation "
-          f"{result.deviation:.2f})")
+          f"{result.deviation:.2f}{prob})")
+    for note in result.notes:
+        print(f"  note: {note}")
     for seg in result.per_segment:
         print(f"  {seg['label']}: {seg['duration_s']:.2f} s (reference {seg['reference_duration_s']:.2f} s)")
     for d in result.deviations:
