@@ -32,7 +32,9 @@ Keys (``loso`` and ``l2so`` each; mXX per exercise m07-m10 of UI-PRMD Vicon):
   ``speed``, ``posture``, ``range``) instead of chosen;
 - ``arm_only``: the whole LOSO table with the joints fixed to the arm (the Kinect comparison's joint set);
 - ``kinect``: Kinect m07-m10 (30 Hz): ``vicon_references`` (arm-only Vicon references of the training subjects
-  scoring the held-out subjects' Kinect executions) and ``kinect_references`` (Kinect references, arm or arm and
+  scoring the held-out subjects' Kinect executions, the loader's arm columns as they are),
+  ``vicon_references_mapped`` (the same after a linear map from the Kinect collar, upper-arm, forearm and chest
+  angles to the Vicon arm DOFs, learned on the training subjects' paired episodes, :func:`kinect_map`) and ``kinect_references`` (Kinect references, arm or arm and
   chest chosen inside), AUC per exercise LOSO and L2SO with fold spread;
 - ``ue_adl_recognition``: UE-ADL task among F, A, D, C references (other participants, default settings).
 """
@@ -53,7 +55,7 @@ import numpy as np
 
 from tfs import trainer as T
 from tfs.datasets import UI_PRMD_TRAINER_JOINTS, load_ue_adl, load_ui_prmd
-from tfs.recording import ARM_DOFS_RIGHT
+from tfs.recording import ARM_DOFS_RIGHT, Recording
 
 MOVEMENTS = ("m07", "m08", "m09", "m10")
 OTHER_MOVEMENTS = ("m01", "m02", "m03", "m04", "m05", "m06")
@@ -254,6 +256,36 @@ def recognition_reference(train, m, joints):
     return T.calibrate(T.reference_from_features(Fc, Fi, name=m), held)
 
 
+KINECT_MAP_JOINTS = tuple(f"{j}.{c}" for j in ("right_collar", "right_upper_arm", "right_forearm", "chest")
+                          for c in ("c0", "c1", "c2"))
+"""The Kinect angles the linear map to the Vicon arm DOFs reads (collar, upper arm, forearm, chest)."""
+
+
+def _normalised_time(Q, n=101):
+    t = np.linspace(0, 1, Q.shape[0])
+    xs = np.linspace(0, 1, n)
+    return np.column_stack([np.interp(xs, t, Q[:, d]) for d in range(Q.shape[1])])
+
+
+def kinect_map(pairs, train_subjects):
+    """Least-squares linear map (with offset) from the Kinect angles of KINECT_MAP_JOINTS to the four Vicon arm
+    DOFs, learned on the training subjects' paired episodes (the same repetition recorded by both sensors, both
+    on 101 points of normalised time). Returns recording -> the recording in Vicon arm angles."""
+    X, Y = [], []
+    for k, v in pairs:
+        if k.info.subject in train_subjects:
+            X.append(_normalised_time(np.asarray(k.select(KINECT_MAP_JOINTS).angles_rad)))
+            Y.append(_normalised_time(np.asarray(v.angles_rad)))
+    X, Y = np.vstack(X), np.vstack(Y)
+    W = np.linalg.lstsq(np.column_stack([X, np.ones(len(X))]), Y, rcond=None)[0]
+
+    def apply(k):
+        Q = np.asarray(k.select(KINECT_MAP_JOINTS).angles_rad)
+        return Recording(time_s=k.time_s, joint_names=ARM_DOFS_RIGHT, angles_rad=np.column_stack(
+            [Q, np.ones(len(Q))]) @ W, source=k.source, info=k.info)
+    return apply
+
+
 def fold_stats(values):
     v = np.array([x for x in values if np.isfinite(x)])
     return {"mean": round(float(v.mean()), 4), "sd": round(float(v.std(ddof=1)), 4) if v.size > 1 else 0.0,
@@ -284,7 +316,8 @@ def nested(recs, n_out: int, joint_sets, norms, *, others=(), ue_adl=(), baselin
                 refs.append(recognition_reference([r for r in train_all if r.info.movement == m], m,
                                                   recognition_joints))
             chosen[m]["/".join(map(str, fit["cfg"]))] += 1
-            pool = score_recs if score_recs is not None else recs
+            pool = recs if score_recs is None else (score_recs(set(subjects) - set(test)) if callable(score_recs)
+                                                    else score_recs)
             test_recs = [r for r in pool if r.info.subject in test and r.info.movement == m]
             vals = defaultdict(list)
             ys = []
@@ -447,13 +480,22 @@ def main(argv=None) -> int:
                                                        for m in MOVEMENTS}
         kin = load_prmd(args.data, "Kinect", MOVEMENTS, ARM_DOFS_RIGHT + KINECT_CHEST)
         vic_arm = [r.select(ARM_DOFS_RIGHT) for r in recs]
-        out["kinect"] = {"n_recordings": len(kin)}
+        kin_map = load_prmd(args.data, "Kinect", MOVEMENTS, KINECT_MAP_JOINTS)
+        by_name = {(r.info.movement, r.info.subject, r.info.episode, r.info.correct): r for r in vic_arm}
+        pairs = [(k, by_name[key]) for k in kin_map
+                 if (key := (k.info.movement, k.info.subject, k.info.episode, k.info.correct)) in by_name]
+        out["kinect"] = {"n_recordings": len(kin), "n_pairs": len(pairs)}
         for name, n_out in (("loso", 1), ("l2so", 2)):
             res_v = nested(vic_arm, n_out, {"arm": ARM_DOFS_RIGHT}, list(NORMALISATIONS), baselines=False,
                            score_recs=kin, label=f"Vicon refs on Kinect {name}")
+            res_m = nested(vic_arm, n_out, {"arm": ARM_DOFS_RIGHT}, list(NORMALISATIONS), baselines=False,
+                           score_recs=lambda train, km=kin_map: [kinect_map(pairs, train)(k) for k in km
+                                                                 if k.info.subject not in train],
+                           label=f"Vicon refs on mapped Kinect {name}")
             res_k = nested(kin, n_out, KINECT_JOINT_SETS, list(NORMALISATIONS), baselines=False,
                            label=f"Kinect refs {name}")
-            out["kinect"][name] = {"vicon_references": strip(res_v), "kinect_references": strip(res_k)}
+            out["kinect"][name] = {"vicon_references": strip(res_v), "vicon_references_mapped": strip(res_m),
+                                   "kinect_references": strip(res_k)}
             if name == "loso":
                 curves["Kinect refs on Kinect, loso"] = res_k["_probs"]
         out["ue_adl_recognition"] = ue_adl_recognition(adl)
