@@ -132,3 +132,11 @@ def test_compare_prints_the_probability(calibrated, capsys):
     assert 0 < out["probability_incorrect"] < 1 and "matches" in out
     assert main(["compare", str(folder / "m07.json"), str(i.source)]) == 0
     assert "probability incorrect" in capsys.readouterr().out
+
+
+def test_too_short_a_recording_is_refused_with_the_guess(calibrated):
+    refs, _, _, later = calibrated
+    short = Recording(time_s=later.time_s[:40], joint_names=later.joint_names, angles_rad=later.angles_rad[:40],
+                      source="short.csv")
+    with pytest.raises(T.TrainerError, match="short.csv: .*too short.*none of the references can be compared"):
+        T.compare(refs["m07"], short, references=list(refs.values()))
