@@ -173,8 +173,13 @@ def _hold_for_alpha(sys: PieceSystem, alpha: float, h_lo: float, h_hi: float) ->
     return None
 
 
-def decide_blocked(sys: PieceSystem):
-    """(verdict, evidence, witness) for the blocked robot over ``sys.hold_rad`` (module docstring)."""
+def decide_blocked(sys: PieceSystem, *, prove: bool = True):
+    """(verdict, evidence, witness) for the blocked robot over ``sys.hold_rad`` (module docstring).
+
+    With ``prove=False`` only the refutation runs (the scanned holds, each unstable one checked exactly): a piece
+    it does not refute is OPEN with the reason "not refuted at the scanned holds; proof not attempted" (the
+    screening ``tfs fit`` reports; ``tfs verify`` decides every piece).
+    """
     if sys.beta + sys.mu * float(np.sum(sys.weights)) <= 0:
         return Verdict.OPEN, {"reason": "beta + mu sum w <= 0: no unique blocked equilibrium"}, None
     a_lo, a_hi, (h_lo, h_hi) = _alpha_range(sys)
@@ -191,6 +196,9 @@ def decide_blocked(sys: PieceSystem):
         refuted = _refute_at(sys, float(alphas[k]), float(re[k]), h_lo, h_hi, ev)
         if refuted is not None:
             return refuted
+    if not prove:
+        return Verdict.OPEN, {**ev, "reason": f"not refuted at the {alphas.size} scanned holds; proof not attempted",
+                              "max_re_lambda_scanned": float(re.max())}, None
     check = hold_free_certificate(sys)
     if check is not None:
         if check.ok:

@@ -39,14 +39,15 @@ def test_fit_reports_and_records_every_blocked_robot_verdict(capsys, fitted):
     want = {"PROVED": 0, "REFUTED": 0, "OPEN": 0}
     refuted = []
     for k, name, j, sys_ in model_piece_systems(m):
-        v, _, wit = decide_blocked(sys_)
+        v, _, wit = decide_blocked(sys_, prove=False)
+        assert v.value != "PROVED"  # the fit screens; tfs verify proves
         want[v.value] += 1
         if v.value == "REFUTED":
             refuted.append((k, name, j))
     assert rec["counts"] == want and sum(want.values()) == sum(len(d) for s in m.segments for d in s.pieces)
     assert [(r["segment"], r["dof"], r["piece"]) for r in rec["refuted"]] == refuted
     assert all(np.isfinite(r["hold_rad"]) for r in rec["refuted"])
-    assert f"{want['REFUTED']} REFUTED" in text
+    assert f"{want['REFUTED']} of " in text and "pieces REFUTED" in text
     for r in rec["refuted"][:10]:
         assert f"REFUTED: segment {r['segment']}, {r['dof']}, piece {r['piece']}, breaking hold" in text
 

@@ -81,8 +81,9 @@ def all_mapped_joints(path: str, settings: dict) -> list[str]:
 
 
 def blocked_report(model) -> dict:
-    """The blocked-robot verdict of every piece (:func:`proofs.pieces.decide_blocked`, the decision ``tfs verify``
-    makes): counts, and each REFUTED piece with its breaking hold, each OPEN one.
+    """The blocked-robot screening of every piece: :func:`proofs.pieces.decide_blocked` with ``prove=False``, the
+    refutation ``tfs verify`` runs first (exact, at the scanned holds) without the proofs that follow it: counts,
+    each REFUTED piece with its breaking hold, and the pieces left for ``tfs verify`` to decide (OPEN).
 
     Parameters
     ----------
@@ -100,7 +101,7 @@ def blocked_report(model) -> dict:
     refuted, undecided = [], []
     for k, name, j, sys_ in model_piece_systems(model):
         try:
-            verdict, _, witness = decide_blocked(sys_)
+            verdict, _, witness = decide_blocked(sys_, prove=False)
             verdict = verdict.value
         except Exception:  # noqa: BLE001 - a tool failure is OPEN
             verdict, witness = "OPEN", None

@@ -62,18 +62,17 @@ def run(args) -> int:
     for name, e, n in zip(model.joint_names, err, parameter_count(model)):
         print(f"  {name:28s} replay RMSE / range of motion = " + ("(no motion)" if e != e else f"{100 * e:.3f} %")
               + f", {n} parameters")
-    bad = blocked["refuted"] + blocked["open"]
-    print(f"  blocked robot (every hold of each DOF's range, exact): {blocked['counts']['PROVED']} PROVED, "
-          f"{blocked['counts']['REFUTED']} REFUTED, {blocked['counts']['OPEN']} OPEN of {pieces} pieces"
-          + (" (recorded in the model's provenance.blocked_robot; tfs verify MODEL.json has the details)" if bad
-             else ""))
-    for r in bad[:MAX_LISTED]:
-        print(f"    {r['verdict']}: segment {r['segment']}, {r['dof']}, piece {r['piece']}"
-              + (f", breaking hold {r['hold_rad']:.6g} rad" if r.get("hold_rad") is not None else ""))
-    if len(bad) > MAX_LISTED:
-        print(f"    ... and {len(bad) - MAX_LISTED} more")
+    refuted, counts = blocked["refuted"], blocked["counts"]
+    print(f"  blocked robot (every hold of each DOF's range): {counts['REFUTED']} of {pieces} pieces REFUTED "
+          f"(exact, breaking hold below), {counts['OPEN']} not refuted at the scanned holds "
+          "(tfs verify MODEL.json proves or refutes every piece)"
+          + ("; all recorded in the model's provenance.blocked_robot" if refuted else ""))
+    for r in refuted[:MAX_LISTED]:
+        print(f"    REFUTED: segment {r['segment']}, {r['dof']}, piece {r['piece']}, breaking hold {r['hold_rad']:.6g} rad")
+    if len(refuted) > MAX_LISTED:
+        print(f"    ... and {len(refuted) - MAX_LISTED} more")
     return 0
 
 
 MAX_LISTED = 10
-"""Refuted or open pieces ``tfs fit`` lists one by one (all are recorded in the model file)."""
+"""Refuted pieces ``tfs fit`` lists one by one (all are recorded in the model file)."""
