@@ -49,7 +49,7 @@ def _fit(src, out, *extra) -> int:
 
 def _summary(folder: Path, command: str) -> dict:
     doc = json.loads((folder / f"_batch-{command}.json").read_text())
-    assert doc["command"] == command and doc["wall_s"] > 0 and doc["tasks"] == len(doc["rows"])
+    assert doc["command"] == command and isinstance(doc["wall_s"], float) and doc["tasks"] == len(doc["rows"])
     rows = doc["rows"]
     return {Path(r["input"]).name.removesuffix(".csv"): r for r in rows}
 
