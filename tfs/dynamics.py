@@ -3,10 +3,16 @@
 Per primitive i of one degree of freedom (displacement coordinates of a movement segment: x_i starts at 0,
 the goal displacement is G):
 
-    v_i' = tau_i * (gamma + x_i**2 / (G**2 + eps)) * (-v_i + beta*(G - x_i) + mu*(theta_R - theta))   (1)
-    x_i' = v_i                                                                                          (2)
-    theta  = sum_i w_i x_i                                                                              (3)
-    theta' = sum_i w_i v_i                                                                              (4)
+    v_i' = tau_i * (gamma + x_i**2 / (G**2 + eps)) * (-v_i + beta*(G - x_i) + mu*(theta_R - theta) + C)   (1)
+    x_i' = v_i                                                                                              (2)
+    theta  = sum_i w_i x_i                                                                                  (3)
+    theta' = sum_i w_i v_i                                                                                  (4)
+
+C [rad/s] is an additive coupling term (obstacle repulsion, :mod:`tfs.coupling`), 0 in the paper. It enters
+beside the feedback, so for mu > 0 it is exactly the feedback of a shifted realised angle,
+``mu*(theta_R - theta) + C = mu*((theta_R + C/mu) - theta)`` (:func:`coupling_as_feedback`): the compiled
+stepper, which has a theta_R input, runs a coupled system unchanged. :func:`coupled_dof_function` is the graph
+with C as an input, the reference that equivalence is tested against.
 
 :func:`primitive_rhs` is the only place these equations are typed. Everything else (numeric evaluation,
 Jacobians, the stepper, the reference integrator, the proofs, the plots) is derived from the CasADi graphs
@@ -18,6 +24,7 @@ from __future__ import annotations
 import functools
 
 import casadi as ca
+import numpy as np
 
 from .params import TFSParams
 
@@ -30,6 +37,8 @@ __all__ = [
     "lyapunov_V",
     "lyapunov_function",
     "robot_function",
+    "coupled_dof_function",
+    "coupling_as_feedback",
 ]
 
 
@@ -38,14 +47,18 @@ def gain(x, G, gamma, eps):
     return gamma + x**2 / (G**2 + eps)
 
 
-def primitive_rhs(x, v, G, theta_R, theta, tau, gamma, eps, beta, mu):
+def primitive_rhs(x, v, G, theta_R, theta, tau, gamma, eps, beta, mu, coupling=None):
     """Right-hand side (x', v') of eqs. (1)-(2), elementwise over primitives.
 
     Parameters are CasADi expressions (SX or MX) or numbers: x [rad], v [rad/s], goal displacement G [rad],
     realised joint angle theta_R and planned angle theta [rad] (same coordinates), tau [1/s], gamma [-],
-    eps [rad^2], beta [1/s], mu [1/s]. Returns ``(x_dot, v_dot)``.
+    eps [rad^2], beta [1/s], mu [1/s], and the coupling term C [rad/s] (None: the paper's system, no term
+    added). Returns ``(x_dot, v_dot)``.
     """
-    v_dot = tau * gain(x, G, gamma, eps) * (-v + beta * (G - x) + mu * (theta_R - theta))
+    drive = -v + beta * (G - x) + mu * (theta_R - theta)
+    if coupling is not None:
+        drive = drive + coupling
+    v_dot = tau * gain(x, G, gamma, eps) * drive
     x_dot = v
     return x_dot, v_dot
 
@@ -84,6 +97,69 @@ def dof_function(n_primitives: int, *, feedback: bool = True) -> ca.Function:
         ["x", "v", "w", "G", "theta_R", "tau", "gamma", "eps", "beta", "mu"],
         ["x_dot", "v_dot", "theta", "theta_dot"],
     )
+
+
+@functools.lru_cache(maxsize=None)
+def coupled_dof_function(n_primitives: int) -> ca.Function:
+    """The mixture of one DOF with the coupling term C as an input, eqs. (1)-(4).
+
+    Parameters
+    ----------
+    n_primitives : int
+        N.
+
+    Returns
+    -------
+    casadi.Function
+        ``tfs_dof_coupled(x[N], v[N], w[N], G, theta_R, C, tau[N], gamma, eps, beta, mu) -> (x_dot[N], v_dot[N],
+        theta, theta_dot)``: :func:`dof_function` with C [rad/s] added beside ``mu*(theta_R - theta)``.
+    """
+    n = int(n_primitives)
+    x, v, w, tau = (ca.SX.sym(s, n) for s in ("x", "v", "w", "tau"))
+    G, theta_R, C, gamma, eps, beta, mu = (ca.SX.sym(s) for s in ("G", "theta_R", "C", "gamma", "eps", "beta", "mu"))
+    theta = ca.dot(w, x)
+    theta_dot = ca.dot(w, v)
+    x_dot, v_dot = primitive_rhs(x, v, G, theta_R, theta, tau, gamma, eps, beta, mu, coupling=C)
+    return ca.Function(
+        "tfs_dof_coupled", [x, v, w, G, theta_R, C, tau, gamma, eps, beta, mu], [x_dot, v_dot, theta, theta_dot],
+        ["x", "v", "w", "G", "theta_R", "C", "tau", "gamma", "eps", "beta", "mu"],
+        ["x_dot", "v_dot", "theta", "theta_dot"],
+    )
+
+
+def coupling_as_feedback(theta_R, coupling, mu):
+    """The realised angle that makes the feedback input carry the coupling term: ``theta_R + C / mu``.
+
+    ``mu*((theta_R + C/mu) - theta) = mu*(theta_R - theta) + C`` exactly (module docstring), so stepping
+    :func:`dof_function` with this angle steps :func:`coupled_dof_function` with C.
+
+    Parameters
+    ----------
+    theta_R : array_like, shape (D,)
+        Realised angles [rad] (any coordinates: only differences to theta enter eq. 1).
+    coupling : array_like, shape (D,)
+        C [rad/s].
+    mu : array_like, shape (D,) or float
+        The feedback gain of each DOF's active piece [1/s]; must be > 0 where C is not 0.
+
+    Returns
+    -------
+    ndarray, shape (D,)
+        The shifted realised angles [rad].
+
+    Raises
+    ------
+    ValueError
+        When C is not finite, or not 0 on a DOF whose mu is 0 (the feedback input cannot carry it).
+    """
+    tr = np.asarray(theta_R, dtype=float)
+    c = np.broadcast_to(np.asarray(coupling, dtype=float), tr.shape)
+    m = np.broadcast_to(np.asarray(mu, dtype=float), tr.shape)
+    if not np.all(np.isfinite(c)):
+        raise ValueError(f"the coupling term must be finite [rad/s], got {coupling!r}")
+    if np.any((c != 0) & ~(m > 0)):
+        raise ValueError("a coupling term needs mu > 0 on its DOF (it enters eq. 1 through the feedback)")
+    return tr + np.divide(c, m, out=np.zeros(tr.shape), where=c != 0)
 
 
 def vector_field(params: TFSParams, n_dofs: int = 1, *, feedback: bool = True) -> ca.Function:

@@ -37,6 +37,8 @@ from .params import validate_rate_hz
 from .plan_sample import PlanSample
 from .primitive import PlanState
 from .driver import ChainPiece, grid_position, period_events, run_chain
+from .dynamics import coupling_as_feedback
+from .metrics import relative_rmse
 from .rejoin import Rejoin
 from .stepper import MAX_RATE_HZ, MIN_RATE_HZ, Stepper, StepperError
 
@@ -293,13 +295,16 @@ class Planner:
         if due:
             self._segment = max(self._pieces[d][self._j[d]][0] for d in range(self.model.n_dofs))
 
-    def step(self, theta_R=None) -> PlanSample:
+    def step(self, theta_R=None, coupling=None) -> PlanSample:
         """Advance one period; pieces due inside the period take over at their instants (the period is cut there).
 
         Parameters
         ----------
         theta_R : array_like, shape (D,), optional
             Realised angles held over the period [rad], absolute; None: unperturbed.
+        coupling : array_like, shape (D,), optional
+            Coupling term C of eq. 1 held over the period [rad/s] (:mod:`tfs.coupling`), fed as theta_R + C/mu
+            (:func:`tfs.dynamics.coupling_as_feedback`; with theta_R None, theta_R is the plan now).
 
         Returns
         -------
@@ -308,6 +313,8 @@ class Planner:
         """
         st = self._stepper
         tr = None
+        if coupling is not None and (theta_R is not None or np.any(np.asarray(coupling, dtype=float) != 0)):
+            theta_R = coupling_as_feedback(self._theta if theta_R is None else theta_R, coupling, st.mu)
         if theta_R is not None:
             tr = np.asarray(theta_R, dtype=float)
             if tr.shape != self._offset.shape or not np.isfinite(tr).all():
@@ -425,26 +432,3 @@ def replay(model: MovementModel, *, rate_hz: float | None = None, policy: str = 
                 segment=np.array([r[3] for r in rows], dtype=int), joint_names=model.joint_names,
                 switch_times_s=tuple(np.array(s) for s in planner._switches))
 
-
-def relative_rmse(recorded, planned) -> np.ndarray:
-    """Per-DOF RMSE of ``planned`` against ``recorded`` divided by the DOF's recorded range of motion.
-
-    Parameters
-    ----------
-    recorded, planned : ndarray, shape (T, D)
-        Angles [rad] on the same grid.
-
-    Returns
-    -------
-    ndarray, shape (D,)
-        RMSE / (max - min of the recorded DOF) [-]; NaN for a DOF that does not move
-    (range 0), where the ratio is undefined.
-    """
-    a = np.asarray(recorded, dtype=float)
-    b = np.asarray(planned, dtype=float)
-    if a.shape != b.shape or a.ndim != 2:
-        raise ReplayError(f"recorded and planned must have the same shape (T, D), got {a.shape} and {b.shape}")
-    rmse = np.sqrt(np.mean((a - b) ** 2, axis=0))
-    rom = a.max(axis=0) - a.min(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(rom > 0, rmse / np.where(rom > 0, rom, 1.0), np.nan)
