@@ -157,12 +157,16 @@ class TFSPlanner:
     rejoin_rate_per_s : float, optional
         Re-anchored switches (:mod:`tfs.rejoin`) at this rate [1/s] (default
         :data:`tfs.rejoin.DEFAULT_REJOIN_RATE_PER_S`); None: every piece starts from the plan's state.
+    coupling : callable, optional
+        ``coupling(theta_R) -> C``: the coupling term of eq. 1 [rad/s], shape (n,), from the realised angles
+        (e.g. :class:`robots.obstacle.SphereObstacle`); None: the paper's system.
     """
 
     def __init__(self, model, *, rate_hz: float, policy: str = "timed",
-                 rejoin_rate_per_s: float | None = DEFAULT_REJOIN_RATE_PER_S) -> None:
+                 rejoin_rate_per_s: float | None = DEFAULT_REJOIN_RATE_PER_S, coupling=None) -> None:
         from tfs.replay import Planner
 
+        self._coupling = coupling
         self._planner = Planner(model, rate_hz=rate_hz, policy=policy, rejoin_rate_per_s=rejoin_rate_per_s)
         self.rate_hz = self._planner.rate_hz
         self._theta_dot = self._planner.theta_dot
@@ -174,7 +178,7 @@ class TFSPlanner:
 
     def step(self, theta_R):
         """One control period: the plan fed ``theta_R`` [rad], as a :class:`tfs.plan_sample.PlanSample`."""
-        s = self._planner.step(theta_R)
+        s = self._planner.step(theta_R, coupling=None if self._coupling is None else self._coupling(theta_R))
         theta_ddot = (s.theta_dot - self._theta_dot) * self.rate_hz
         self._theta_dot = s.theta_dot
         return PlanSample(theta=s.theta, theta_dot=s.theta_dot, theta_ddot=theta_ddot)
