@@ -159,7 +159,7 @@ def primitive_iss_bound(tau, gamma, eps, beta, G, u_max) -> dict:
             continue
         if best is None or yu < best["Y_ult"]:
             best = {"ok": True, "delta": delta, "Y": Y, "Vb": Vb, "w_star": w_star, "Y_ult": yu,
-                    "ultimate_rad": math.nextafter(float(yu), math.inf)}
+                    "ultimate_rad": 0.0 if yu == 0 else math.nextafter(float(yu), math.inf)}
     return best if best is not None else {"ok": False, "why": "no delta gives a quadratic lower bound of W"}
 
 
