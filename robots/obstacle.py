@@ -31,10 +31,18 @@ from robots.models import Robot, RobotError
 from tfs.coupling import repulsion_profile
 from tfs.rejoin import DEFAULT_REJOIN_RATE_PER_S
 
-__all__ = ["SphereObstacle", "ObstacleRun", "run_obstacle_experiment", "obstacle_on_path", "DAMPING_M"]
+__all__ = ["SphereObstacle", "ObstacleRun", "run_obstacle_experiment", "obstacle_on_path", "demo_obstacle",
+           "DAMPING_M", "DEMO_OBSTACLE"]
 
 DAMPING_M = 0.05
 """lambda of the Jacobian's damped inverse [m]: |C| <= strength / (2 lambda) whatever the posture."""
+
+
+DEMO_OBSTACLE = {"at": 0.25, "offset_m": 0.02, "radius_m": 0.04, "influence_m": 0.05, "strength_m_per_s": 1.0}
+"""The demo's sphere: on the unobstructed hand path at a quarter of its length (midway out on a drinking
+movement), 2 cm beside it, 4 cm radius, acting within 5 cm of its surface with up to 1 m/s. Chosen by hand on
+the bundled drinking trial (the first strength, 0.4 m/s, let the hand in by 2 cm), so that trial's figures are
+not a held-out estimate."""
 
 
 class SphereObstacle:
@@ -247,3 +255,36 @@ def run_obstacle_experiment(model, robot: Robot, joint_map: JointMap, obstacle_k
                        deviation_away_rad=float(dq[sel].max()) if sel.any() else 0.0,
                        deviation_away_m=float(dp[sel].max()) if sel.any() else 0.0,
                        final_deviation_rad=float(dq[-1]))
+
+
+def demo_obstacle(model, robot: Robot, joint_map: JointMap, *, rate_hz: float = 100.0, **overrides) -> dict:
+    """The keywords of :data:`DEMO_OBSTACLE`'s sphere for ``model`` (its centre from the unobstructed plan's hand
+    path), for :func:`run_obstacle_experiment`; ``overrides`` replace any of :data:`DEMO_OBSTACLE`'s values.
+
+    Parameters
+    ----------
+    model : tfs.model.MovementModel
+        The movement.
+    robot : Robot
+        The robot.
+    joint_map : JointMap
+        Maps the model's DOFs.
+    rate_hz : float
+        The rate the plan's hand path is sampled at [Hz].
+    **overrides
+        Values replacing those of :data:`DEMO_OBSTACLE`.
+
+    Returns
+    -------
+    dict
+        ``centre_m``, ``radius_m``, ``influence_m``, ``strength_m_per_s``.
+    """
+    from robots.ik import hand_position
+    from tfs.replay import replay
+
+    cfg = {**DEMO_OBSTACLE, **overrides}
+    jm = joint_map.select(model.joint_names)
+    path = hand_position(robot, jm, replay(model, rate_hz=rate_hz).theta)
+    return {"centre_m": obstacle_on_path(path, at=cfg["at"], offset_m=cfg["offset_m"]),
+            "radius_m": cfg["radius_m"], "influence_m": cfg["influence_m"],
+            "strength_m_per_s": cfg["strength_m_per_s"]}

@@ -268,6 +268,10 @@ def _finish(report: Report, out: Path, settings: DemoSettings, params: TFSParams
     stage_proofs(report, params, model)
     if model is not None:
         stage_robot(report, figdir, model, settings)
+    if model is not None and trainer:
+        from .obstacle import stage_obstacle
+
+        stage_obstacle(report, figdir, model, settings)
     if trainer:
         from .virtual_trainer import stage_trainer
 
