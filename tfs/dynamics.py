@@ -153,7 +153,10 @@ def coupling_as_feedback(theta_R, coupling, mu):
         When C is not finite, or not 0 on a DOF whose mu is 0 (the feedback input cannot carry it).
     """
     tr = np.asarray(theta_R, dtype=float)
-    c = np.broadcast_to(np.asarray(coupling, dtype=float), tr.shape)
+    c = np.asarray(coupling, dtype=float)
+    if c.shape not in ((), tr.shape):
+        raise ValueError(f"the coupling term must have one value per DOF, shape {tr.shape}, got shape {c.shape}")
+    c = np.broadcast_to(c, tr.shape)
     m = np.broadcast_to(np.asarray(mu, dtype=float), tr.shape)
     if not np.all(np.isfinite(c)):
         raise ValueError(f"the coupling term must be finite [rad/s], got {coupling!r}")

@@ -303,8 +303,9 @@ class Planner:
         theta_R : array_like, shape (D,), optional
             Realised angles held over the period [rad], absolute; None: unperturbed.
         coupling : array_like, shape (D,), optional
-            Coupling term C of eq. 1 held over the period [rad/s] (:mod:`tfs.coupling`), fed as theta_R + C/mu
-            (:func:`tfs.dynamics.coupling_as_feedback`; with theta_R None, theta_R is the plan now).
+            Coupling term C of eq. 1 held over the period [rad/s] (:mod:`tfs.coupling`), fed to the stepper as
+            theta_R + C/mu (:func:`tfs.dynamics.coupling_as_feedback`); the switches still see theta_R (with
+            theta_R None and C not 0: the plan at the start of the period).
 
         Returns
         -------
@@ -313,8 +314,8 @@ class Planner:
         """
         st = self._stepper
         tr = None
-        if coupling is not None and (theta_R is not None or np.any(np.asarray(coupling, dtype=float) != 0)):
-            theta_R = coupling_as_feedback(self._theta if theta_R is None else theta_R, coupling, st.mu)
+        if coupling is not None and theta_R is None and np.any(np.asarray(coupling, dtype=float) != 0):
+            theta_R = self._theta  # the plan now stands for the realised angle (a robot that tracks exactly)
         if theta_R is not None:
             tr = np.asarray(theta_R, dtype=float)
             if tr.shape != self._offset.shape or not np.isfinite(tr).all():
@@ -326,6 +327,8 @@ class Planner:
         while cur < k + 1:
             at = min(period_events(self._due, k, after=cur), default=float(k + 1))
             rel = None if tr is None else tr - self._offset - (0.0 if rj is None else rj.at(cur / self.rate_hz)[0])
+            if coupling is not None and rel is not None:  # eq. 1's C as theta_R + C/mu, mu of the active pieces
+                rel = coupling_as_feedback(rel, coupling, st.mu)
             _served(lambda: st.step(rel, h_s=(at - cur) / self.rate_hz), self.rate_hz)
             cur = at
             if cur < k + 1:

@@ -86,3 +86,33 @@ def test_bad_obstacles_are_refused():
     with pytest.raises(ReplayError, match="dofs"):
         JointObstacle(dofs=(3,), centre_rad=(0.0,), radius_rad=0.1, influence_rad=0.1, strength_rad_per_s=1,
                       n_dofs=2)
+
+
+def test_planner_feeds_the_coupling_as_a_shifted_realised_angle_and_switches_on_the_real_one():
+    rec_model = _two_dof_reach()
+    a, b = Planner(rec_model, rate_hz=100.0), Planner(rec_model, rate_hz=100.0)
+    C = np.array([0.3, -0.2])
+    for k in range(50):
+        tr = a.theta + 0.01 * np.sin(k)
+        sa = a.step(tr, coupling=C)
+        sb = b.step(tr + C / PAPER.mu)
+        np.testing.assert_array_equal(sa.theta, sb.theta)
+    with pytest.raises(ValueError, match="one value per DOF"):
+        a.step(None, coupling=np.ones(3))
+
+
+def test_triggered_policy_is_not_held_back_by_a_coupling(drinking_model):
+    m = drinking_model
+    free = replay(m, rate_hz=100.0, policy="triggered")
+    p = Planner(m, rate_hz=100.0, policy="triggered")
+    for _ in range(free.time_s.size - 1):
+        p.step(p.theta, coupling=np.full(m.n_dofs, 0.06))  # C/mu = 0.02 rad, over the tolerance
+    assert p.segment == len(m.segments) - 1  # every sub-goal was handed over as the unperturbed plan does
+
+
+@pytest.fixture(scope="module")
+def drinking_model():
+    from tfs.datasets import bundled, load_recording
+    from tfs.model import fit_model
+
+    return fit_model(load_recording(bundled("ADL007DR2angles.csv")))
