@@ -65,3 +65,20 @@ def test_sphere_coupling_is_bounded_and_points_away(arm):
     assert np.linalg.norm(moved - p) > 0
     far = SphereObstacle(robot, jm, p + np.array([0.0, 0.0, 0.5]), 0.03, influence_m=0.05, strength_m_per_s=1.0)
     assert np.all(far(theta) == 0)
+
+
+def test_hand_goal_on_a_multi_segment_movement_keeps_theta_and_theta_dot_continuous(arm):
+    robot, jm = arm
+    model = fit_model(load_recording(bundled("ADL007DR2angles.csv")))  # 4 segments: drink, back to rest
+    target = hand_position(robot, jm, model.goal) + np.array([0.06, 0.04, 0.0])
+    new, res = hand_goal_model(model, robot, jm, target)
+    np.testing.assert_array_equal(new.goal, res.theta)  # the final posture is the IK's
+    np.testing.assert_allclose(new.segments[-2].goal, model.segments[-2].goal)  # earlier sub-goals unchanged
+    plan = replay(new, rate_hz=1000.0, duration_s=new.duration_s + 3.0)
+    t_switch = new.segments[-1].t_start_s
+    k = int(round(t_switch * 1000))
+    window = slice(k - 3, k + 4)
+    # around the final segment's switch theta and theta' change by no more than their neighbours do
+    assert np.abs(np.diff(plan.theta[window], axis=0)).max() < 5e-3
+    assert np.abs(np.diff(plan.theta_dot[window], axis=0)).max() < 0.05
+    assert np.linalg.norm(hand_position(robot, jm, plan.theta[-1]) - target) < 2e-3  # 3 s on: the slow primitives
