@@ -215,8 +215,8 @@ def hand_goal_model(model, robot: Robot, joint_map: JointMap, target_m, *, frame
                     q_base=None, tolerance_m: float = DEFAULT_TOLERANCE_M):
     """The movement ``model`` re-goaled so that its final posture puts the hand at ``target_m``.
 
-    The IK starts from the model's final goal and moves the DOFs of ``joint_map`` that the model has; the final
-    segment's goals of those DOFs are replaced (:meth:`tfs.model.MovementModel.with_goals`).
+    The IK starts from the model's final goal and moves the DOFs of ``joint_map`` that the model has on the hand's
+    side (``right_...`` for the right hand); the final segment's goals of those DOFs are replaced (:meth:`tfs.model.MovementModel.with_goals`).
 
     Parameters
     ----------
@@ -245,9 +245,13 @@ def hand_goal_model(model, robot: Robot, joint_map: JointMap, target_m, *, frame
     UnreachableTargetError
         A target out of reach (the closest reachable point and the distance in the message).
     """
-    dofs = [d for d in model.joint_names if d in joint_map.dofs]
+    mapped = [d for d in model.joint_names if d in joint_map.dofs]
+    frame = frame or hand_frame_for(robot, mapped)
+    side = "left_" if frame == robot.hand_frames[1] else "right_" if frame == robot.hand_frames[0] else ""
+    dofs = [d for d in mapped if d.startswith(side)]  # the hand's own side (a fixed pelvis: nothing else moves it)
     if not dofs:
-        raise RobotError(f"the joint map of {robot.name!r} maps none of the model's DOFs {model.joint_names}")
+        raise RobotError(f"the joint map of {robot.name!r} maps none of the model's DOFs that move {frame!r} "
+                         f"(the model has {', '.join(model.joint_names)})")
     jm = joint_map.select(dofs)
     goal = np.array([model.goal[model.joint_names.index(d)] for d in dofs])
     res = solve_hand_ik(robot, jm, target_m, goal, frame=frame, q_base=q_base, tolerance_m=tolerance_m).require()

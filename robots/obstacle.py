@@ -25,7 +25,7 @@ import pinocchio as pin
 
 from robots.control import DEFAULT_CONTROL, ControlSettings, SimulationResult, simulate
 from robots.experiment import TFSPlanner
-from robots.ik import canonical_limits, hand_frame_for
+from robots.ik import canonical_limits, hand_frame_for, hand_position
 from robots.joint_map import JointMap
 from robots.models import Robot, RobotError
 from tfs.coupling import repulsion_profile
@@ -244,8 +244,6 @@ def run_obstacle_experiment(model, robot: Robot, joint_map: JointMap, obstacle_k
     inside = bool(np.all((avoided.q_real >= lo - 1e-9) & (avoided.q_real <= hi + 1e-9)))
     away = (cf > obstacle.influence_m) & (ca > obstacle.influence_m)
     dq = np.max(np.abs(avoided.q_real - free.q_real), axis=1)
-    from robots.ik import hand_position
-
     dp = np.linalg.norm(hand_position(robot, jm, avoided.q_real) - hand_position(robot, jm, free.q_real), axis=1)
     sel = away
     ratio = float(np.max(avoided.saturation.peak_abs_tau_nm / avoided.saturation.limit_nm))
