@@ -47,18 +47,14 @@ def _stats(a) -> dict:
 
 def obstacle_bench(robot, jm_all, control) -> dict:
     """The obstacle figures (module docstring)."""
-    from proofs.coupling import iss_certificate
+    from proofs.coupling import model_iss_certificate
 
     model = fit_model(load_recording(bundled("ADL007DR2angles.csv")))
     kw = demo_obstacle(model, robot, jm_all)
     t0 = time.perf_counter()
     run = run_obstacle_experiment(model, robot, jm_all, kw, control=control)
     wall = time.perf_counter() - t0
-    pieces = [(f"segment {k} {model.joint_names[d]} piece {j}", p.params,
-               p.goal - (seg.start[d] if j == 0 else seg.pieces[d][j - 1].goal), p.weights)
-              for k, seg in enumerate(model.segments) for d in range(model.n_dofs)
-              for j, p in enumerate(seg.pieces[d])]
-    cert = iss_certificate(pieces, run.bound_rad_per_s)
+    cert = model_iss_certificate(model, run.bound_rad_per_s)
     return {"sphere": {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in kw.items()},
             "settings": DEMO_OBSTACLE,
             "min_clearance_free_m": float(run.clearance_free_m.min()),

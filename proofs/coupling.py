@@ -48,7 +48,7 @@ from tfs.dynamics import coupled_dof_function, lyapunov_V
 from .obligations import Certificate, Verdict, tool_versions
 from .tape import replay
 
-__all__ = ["lyapunov_identity", "primitive_iss_bound", "iss_certificate"]
+__all__ = ["lyapunov_identity", "primitive_iss_bound", "iss_certificate", "model_iss_certificate"]
 
 
 def _q(v) -> Fraction:
@@ -163,14 +163,14 @@ def primitive_iss_bound(tau, gamma, eps, beta, G, u_max) -> dict:
     return best if best is not None else {"ok": False, "why": "no delta gives a quadratic lower bound of W"}
 
 
-def iss_certificate(pieces, u_max: float) -> Certificate:
+def iss_certificate(systems, u_max: float) -> Certificate:
     """The ISS-like obligation ``T2.coupled_iss`` for pieces under inputs bounded by ``u_max`` [rad/s].
 
     Parameters
     ----------
-    pieces : iterable
-        ``(where, params, G, weights)``: a label, the piece's TFSParams, its goal displacement [rad] and its
-        weights (N,).
+    systems : iterable
+        ``(where, PieceSystem)`` pairs (:class:`tfs.stability.pieces.PieceSystem`: weights, tau, G, gamma, eps,
+        beta), e.g. from :func:`proofs.pieces.model_piece_systems`.
     u_max : float
         Bound on |mu (theta_R - theta) + C| [rad/s] (e.g. a coupling's bound when theta_R = theta).
 
@@ -183,17 +183,17 @@ def iss_certificate(pieces, u_max: float) -> Certificate:
     t0 = time.perf_counter()
     ident = lyapunov_identity()
     n, bad, worst, worst_where = 0, [], 0.0, None
-    for where, params, G, w in pieces:
+    for where, sys in systems:
         n += 1
         bounds = []
-        for tau in params.tau:
-            res = primitive_iss_bound(tau, params.gamma, params.eps, params.beta, G, u_max)
+        for tau in sys.tau:
+            res = primitive_iss_bound(tau, sys.gamma, sys.eps, sys.beta, sys.G, u_max)
             if not res["ok"]:
                 bad.append(f"{where}: {res['why']}")
                 break
             bounds.append(res["ultimate_rad"])
         else:
-            plan = float(np.sum(np.abs(np.asarray(w, dtype=float)) * np.asarray(bounds)))
+            plan = float(np.sum(np.abs(np.asarray(sys.weights, dtype=float)) * np.asarray(bounds)))
             if plan > worst:
                 worst, worst_where = plan, where
     verdict = Verdict.PROVED if ident and n and not bad else Verdict.OPEN
@@ -201,10 +201,32 @@ def iss_certificate(pieces, u_max: float) -> Certificate:
           "largest_at": worst_where, "not_covered": bad[:20]}
     return Certificate(
         obligation_id="T2.coupled_iss", verdict=verdict, evidence=ev, witness=None,
-        method="exact: W = V + (tau gamma / 2) y v, identity in sympy on the coupled graph's tape, rational "
+        method="exact: W = V + delta y v, identity in sympy on the coupled graph's tape, rational "
                "bounds per primitive (proofs.coupling)",
         assumptions=(f"|mu (theta_R - theta) + C| <= {float(u_max):g} rad/s throughout",
                      "per piece: the bound restarts at every switch", "no torque saturation"),
         tool_versions=tool_versions(), wall_time_s=time.perf_counter() - t0, expected=Verdict.PROVED,
         statement=(f"every primitive of {n - len(bad)} of {n} pieces, under any input |u| <= {float(u_max):g} rad/s, "
                    f"stays bounded and ends within b_i(u) of its goal; the plan within {worst:.3g} rad"))
+
+
+def model_iss_certificate(model, u_max: float) -> Certificate:
+    """:func:`iss_certificate` over every piece of a movement model, each with the G it runs
+    (:func:`proofs.pieces.model_piece_systems`).
+
+    Parameters
+    ----------
+    model : tfs.model.MovementModel
+        The model.
+    u_max : float
+        The input bound [rad/s].
+
+    Returns
+    -------
+    Certificate
+        ``T2.coupled_iss`` for the model.
+    """
+    from .pieces import model_piece_systems
+
+    return iss_certificate(((f"piece[segment {k}, {name}, {j}]", sys) for k, name, j, sys in
+                            model_piece_systems(model)), u_max)

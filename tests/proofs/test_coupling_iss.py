@@ -5,6 +5,7 @@ import pytest
 
 from proofs.coupling import iss_certificate, lyapunov_identity, primitive_iss_bound
 from proofs.obligations import Verdict
+from proofs.pieces import PieceSystem
 from tfs import PAPER
 from tfs.stepper import Stepper
 
@@ -35,8 +36,24 @@ def test_bound_is_class_K_and_holds_in_simulation():
 
 
 def test_certificate_and_a_bad_input():
-    cert = iss_certificate([("piece", PAPER, 0.3, np.full(20, 0.05))], 2.0)
+    piece = PieceSystem.from_params(np.full(20, 0.05), PAPER, G=0.3, theta_switch_rad=0.0, hold_rad=(-3.0, 3.0))
+    cert = iss_certificate([("piece", piece)], 2.0)
     assert cert.verdict is Verdict.PROVED and cert.evidence["largest_plan_bound_rad"] > 0
     assert not primitive_iss_bound(15.0, PAPER.gamma, PAPER.eps, PAPER.beta, 0.5, -1.0)["ok"]
     with pytest.raises(Exception):
         primitive_iss_bound(15.0, PAPER.gamma, PAPER.eps, PAPER.beta, 0.5, float("nan"))
+
+
+def test_model_certificate_covers_every_piece_with_its_running_goal():
+    from proofs.coupling import model_iss_certificate
+    from tfs.model import MovementModel, Piece, Segment
+
+    w = np.full(PAPER.n_primitives, 1 / PAPER.n_primitives)
+    start, goal = np.zeros(2), np.array([1.0, -0.4])
+    pieces = tuple((Piece(t_start_s=0.0, duration_s=2.0, goal=float(goal[d]), weights=w, params=PAPER),)
+                   for d in range(2))
+    model = MovementModel(joint_names=("a", "b"), rate_hz=100.0, start=start, start_velocity=np.zeros(2),
+                          segments=(Segment(t_start_s=0.0, duration_s=2.0, start=start, goal=goal, pieces=pieces),))
+    small, large = model_iss_certificate(model, 0.1), model_iss_certificate(model, 1.0)
+    assert small.verdict is Verdict.PROVED and small.evidence["pieces"] == 2
+    assert 0 < small.evidence["largest_plan_bound_rad"] < large.evidence["largest_plan_bound_rad"]
