@@ -1,4 +1,4 @@
-"""``tfs rollout MODEL.json -o OUT.csv``: replay a model (optionally with new goals or timing) to a CSV file."""
+"""``tfs rollout MODEL.json -o OUT.csv``: replay a model (optionally with new goals, a hand target or new timing) to a CSV file."""
 
 from __future__ import annotations
 
