@@ -16,11 +16,12 @@ EXPECTED_SECTIONS = [
     "Figure 2: fit of a real elbow reach",
     "Stability claims (proofs/)",
     "The humanoid: computed-torque control at 420 Hz, and the push (Figure 6)",
+    "Coupling terms: reaching around an obstacle",
     "The Virtual Trainer: a patient's execution scored, and the corrected demonstration",
     "What this run used",
 ]
 EXPECTED_FIGURES = ["figure1.png", "figure2.png", "figure3.png", "figure5.png", "figure6.png", "torques.png",
-                    "postures.png", "trainer_comparison.png", "trainer_postures.png", "trainer_angles.png"]
+                    "postures.png", "obstacle.png", "trainer_comparison.png", "trainer_postures.png", "trainer_angles.png"]
 
 pytestmark = pytest.mark.slow  # the quick demo, built once for the module
 
@@ -84,6 +85,8 @@ def test_report_states_the_numbers_of_the_run(quick_report):
     for policy in ("timed", "triggered"):  # Figure 6's recovery, delayed by each policy's delay
         assert re.search(rf"\| TFS, {policy} \| [0-9.]+ \| ([0-9.]+|never) \| [0-9.]+ \| [0-9]+ / [0-9]+ \|", md)
     assert "segment switch at" in md  # the push is placed over a sub-goal switch
+    m = re.search(r"Smallest clearance (-?[0-9.]+) mm with it, (-?[0-9.]+) mm without; joint limits kept", md)
+    assert m and float(m.group(1)) > 0 > float(m.group(2))  # the hand goes around the sphere it would have hit
     assert "sha256" in md and "version casadi" in md
     assert re.search(r"Score [0-9]+ / 100", md) and "right shoulder flexion moves" in md
     assert (out / "model.json").is_file()
