@@ -34,6 +34,7 @@ from .stepper import Stepper
 __all__ = [
     "LearningError",
     "savgol_velocity",
+    "savgol_window",
     "primitive_regressors",
     "fit_constrained",
     "RecursiveLeastSquares",
@@ -106,13 +107,18 @@ def savgol_velocity(theta, rate_hz: float, *, window_s: float = 0.09, polyorder:
     a = np.asarray(theta, dtype=float)
     _as_signal("theta", a, ndim=a.ndim if a.ndim in (1, 2) else 1)
     n = a.shape[0]
-    win = max(polyorder + 2, int(round(window_s * rate)) | 1)
-    if win % 2 == 0:
-        win += 1
+    win = savgol_window(rate, window_s, polyorder)
     if n < win:
         raise LearningError(f"theta has {n} samples, fewer than the differentiator window of {win} "
                             f"({window_s} s at {rate} Hz); record longer or shorten window_s")
     return savgol_filter(a, win, polyorder, deriv=1, delta=1.0 / rate, axis=0, mode="interp")
+
+
+def savgol_window(rate_hz: float, window_s: float = 0.09, polyorder: int = 3) -> int:
+    """The odd number of samples of :func:`savgol_velocity`'s local fit at ``rate_hz`` [Hz] for ``window_s`` [s]
+    and ``polyorder``."""
+    win = max(polyorder + 2, int(round(window_s * float(rate_hz))) | 1)
+    return win + 1 if win % 2 == 0 else win
 
 
 def primitive_regressors(params: TFSParams, G, *, n_samples: int, rate_hz: float, v0=None

@@ -30,7 +30,7 @@ from .fit_dof import fit_dof
 from .settings import DEFAULT_FIT, FitSettings
 from .values import MovementModel, Piece, Segment
 
-__all__ = ["fit_model", "fit_problems", "find_jumps", "stretch_velocity", "MAX_FAST_STEP_FRACTION"]
+__all__ = ["fit_model", "model_rate", "fit_problems", "find_jumps", "stretch_velocity", "MAX_FAST_STEP_FRACTION"]
 
 
 def find_jumps(Q, rate_hz: float, jump_speed_rad_s: float) -> np.ndarray:
@@ -113,6 +113,13 @@ def _check_sampling(recording, where: str) -> None:
                            "moves: the sampling rate is wrong (check --rate, or that the time column is in seconds)")
 
 
+def model_rate(rate_hz: float) -> float:
+    """The rate [Hz] a model keeps: ``rate_hz`` rounded to 1e-9 relative, so that piece instants are whole sample
+    counts / rate (the median-step rate of float time stamps is 99.99999999999991 Hz for 100 Hz files)."""
+    rate = float(rate_hz)
+    return float(np.round(rate, max(0, 9 - int(math.floor(math.log10(rate))))))
+
+
 def fit_model(recording, *, settings: FitSettings = DEFAULT_FIT, params: TFSParams = PAPER,
               source: str | None = None, force: bool = False) -> MovementModel:
     """Fit a multi-joint movement model to a recording (module docstring).
@@ -148,8 +155,7 @@ def fit_model(recording, *, settings: FitSettings = DEFAULT_FIT, params: TFSPara
     _check_sampling(recording, recording.source if source is None else source)
     # The median-step rate of float time stamps is off by round-off (99.99999999999991 Hz for 100 Hz files): the
     # model keeps the rate rounded to 1e-9 relative, so that piece instants are whole sample counts / rate.
-    rate = float(recording.rate_hz)
-    rate = float(np.round(rate, max(0, 9 - int(math.floor(math.log10(rate))))))
+    rate = model_rate(recording.rate_hz)
     T, D = raw.shape
     seg_settings = settings.segmentation
     where = recording.source if source is None else source

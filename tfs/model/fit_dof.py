@@ -64,10 +64,13 @@ class DofFit:
         The DOF's pieces, in order, tiling its samples.
     plan : ndarray, shape (T,)
         The plan the fit computed at every sample [rad].
+    v_end : float
+        The plan's velocity at the last sample [rad/s] (the next piece's start velocity).
     """
 
     pieces: list
     plan: np.ndarray
+    v_end: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -208,15 +211,18 @@ def _enough(tried, floor: float) -> float:
 
 def fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, jumps=frozenset(),
                  sensitivity: float = 0.0, *, noise_rad: float = 0.0, memo: dict | None = None,
-                 exact: bool = False) -> DofFit:
+                 exact: bool = False, rom_rad: float | None = None, solver=None,
+                 theta_start: float | None = None) -> DofFit:
     """One try of :func:`fit_dof_tries`: the pieces between the cuts, refined down to ``min_split_s`` [s].
 
     ``sensitivity`` weighs the exit-sensitivity rows of every piece (:func:`tfs.model.fit_piece.fit_piece`);
-    ``memo`` keeps the pieces fitted for a range from a state between tries. Other parameters as
-    :func:`fit_dof_tries`.
+    ``memo`` keeps the pieces fitted for a range from a state between tries; ``rom_rad`` is the DOF's range of
+    motion [rad] (default that of ``q``), ``solver`` the pieces' least-squares solve (:func:`fit_piece`) and
+    ``theta_start`` the plan's angle at sample 0 [rad] (default ``q[0]``).
+    Other parameters as :func:`fit_dof_tries`.
     """
     plan = np.empty_like(q)
-    rom = float(q.max() - q.min())
+    rom = float(q.max() - q.min()) if rom_rad is None else float(rom_rad)
     tol = max(settings.refine_tolerance_rel * rom, settings.refine_tolerance_abs_rad, noise_rad)
     min_split = max(2, int(round(min_split_s * rate_hz)))
     memo = {} if memo is None else memo
@@ -227,7 +233,8 @@ def fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, jum
         key = ("piece", k0, k1, th, thd, sensitivity, id(settings), exact)
         if key not in memo:
             memo[key] = (settings, fit_piece(q[k0:k1 + 1], qd[k0:k1 + 1], th, thd, rate_hz, base, settings,
-                                             jump=jump, sensitivity=sensitivity, rom_rad=rom, exact=exact))
+                                             jump=jump, sensitivity=sensitivity, rom_rad=rom, exact=exact,
+                                             solver=solver))
         piece = memo[key][1]
         seg = piece.plan
         sse = float(np.sum((seg - q[k0:k1 + 1]) ** 2))
@@ -245,11 +252,11 @@ def fit_dof_once(q, qd, cuts, rate_hz, base, settings, v_start, min_split_s, jum
                                  sse=split_sse, theta_end=right.theta_end, v_end=right.v_end)
         return single
 
-    th, thd = float(q[0]), float(v_start)
+    th, thd = float(q[0] if theta_start is None else theta_start), float(v_start)
     out = []
     for k0, k1 in zip(cuts[:-1], cuts[1:]):
         part = fit_range(int(k0), int(k1), th, thd)
         th, thd = part.theta_end, part.v_end
         plan[int(k0):int(k1) + 1] = part.plan
         out.extend(part.pieces)
-    return DofFit(pieces=out, plan=plan)
+    return DofFit(pieces=out, plan=plan, v_end=thd)

@@ -83,7 +83,8 @@ class PieceFit:
 
 
 def fit_piece(q, qd, theta0: float, v0: float, rate_hz: float, base: TFSParams, settings: FitSettings, *,
-              jump: bool = False, sensitivity: float = 0.0, rom_rad: float = 0.0, exact: bool = False) -> PieceFit:
+              jump: bool = False, sensitivity: float = 0.0, rom_rad: float = 0.0, exact: bool = False,
+              solver=None) -> PieceFit:
     """Fit one piece over the samples q from the plan state (theta0, v0), under sum w = 1.
 
     The target is the position and the velocity,
@@ -118,6 +119,11 @@ def fit_piece(q, qd, theta0: float, v0: float, rate_hz: float, base: TFSParams, 
         With ``proved_pieces``: decide each try exactly (:func:`tfs.stability.fit_piece_proved`); otherwise by
         the float screening (:func:`tfs.stability.fit_piece_candidate`), and :func:`tfs.model.fit_dof.fit_dof`
         checks the pieces it keeps exactly.
+    solver : callable, optional
+        ``solver(A, b, ridge=rho, sample=k) -> w``, the constrained least-squares solve of the rows, ``k`` giving
+        the sample (0 .. L) each row belongs to (default :func:`tfs.learning.fit_constrained`, which needs no
+        order; the online learner passes recursive least squares, which runs the rows in time order:
+        :mod:`tfs.online`).
 
     Returns
     -------
@@ -155,10 +161,16 @@ def fit_piece(q, qd, theta0: float, v0: float, rate_hz: float, base: TFSParams, 
     scale = float(np.mean(np.sum(A * A, axis=0)))
     base = scale if scale > 0 else 1.0
     ridge = settings.ridge_rel
-    w = fit_constrained(A, b, ridge=ridge * base)
+    if solver is None:
+        solve = fit_constrained
+    else:  # the sample of each row: X, then a V, then the extra rows (taken at the last sample)
+        n_per = 2 if a > 0 else 1
+        rows = np.concatenate([np.tile(np.arange(L + 1), n_per), np.full(A.shape[0] - n_per * (L + 1), L)])
+        solve = lambda A_, b_, ridge: solver(A_, b_, ridge=ridge, sample=rows)  # noqa: E731
+    w = solve(A, b, ridge=ridge * base)
     while np.abs(w).sum() > settings.max_weight_l1 and ridge < MAX_RIDGE_REL:
         ridge *= 10.0  # more weight towards the uniform mixture (sum |w| = 1) until the bound holds
-        w = fit_constrained(A, b, ridge=ridge * base)
+        w = solve(A, b, ridge=ridge * base)
     if settings.proved_pieces:
         accept = safeguard.fit_piece_proved if exact else safeguard.fit_piece_candidate
         while not accept(w, G, params):
@@ -167,9 +179,9 @@ def fit_piece(q, qd, theta0: float, v0: float, rate_hz: float, base: TFSParams, 
                                f"{MAX_RIDGE_REL:g} proved stable (blocked at every hold, PD servo, computed torque); "
                                "fit with proved_pieces=False to keep pieces tfs verify may refute")
             ridge *= SAFEGUARD_RIDGE_STEP  # towards the uniform mixture, whose positive weights are proved
-            w = fit_constrained(A, b, ridge=ridge * base)
+            w = solve(A, b, ridge=ridge * base)
     elif settings.stable_weights:
         while ridge < MAX_RIDGE_REL and not weights_locally_stable(w, G, params):
             ridge *= 10.0  # towards the uniform mixture, whose blocked-robot equilibrium is stable (w_i > 0)
-            w = fit_constrained(A, b, ridge=ridge * base)
+            w = solve(A, b, ridge=ridge * base)
     return PieceFit(goal=float(q[-1]), weights=w, params=params, plan=theta0 + X @ w, v_end=float(V[-1] @ w))
