@@ -10,6 +10,8 @@
 from __future__ import annotations
 
 from .learner import OnlineError, OnlineLearner, batch_equivalent, rls_solver
+from .replay import OnlineRun, TimelineRow, learn_online
 from .stream import LaggedVelocity, OnlineCuts
 
-__all__ = ["OnlineLearner", "OnlineError", "batch_equivalent", "rls_solver", "LaggedVelocity", "OnlineCuts"]
+__all__ = ["OnlineLearner", "OnlineError", "batch_equivalent", "rls_solver", "LaggedVelocity", "OnlineCuts",
+           "learn_online", "OnlineRun", "TimelineRow"]

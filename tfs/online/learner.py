@@ -198,6 +198,11 @@ class OnlineLearner:
         return len(self.joint_names)
 
     @property
+    def velocity_lag(self) -> int:
+        """How many samples after its arrival a sample is handled (half the differentiator's window)."""
+        return self._velocity.lag
+
+    @property
     def n_samples(self) -> int:
         """Samples received."""
         return len(self._q)

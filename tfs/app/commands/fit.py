@@ -1,6 +1,9 @@
 """``tfs fit RECORDING -o MODEL.json``: fit a multi-joint movement model to a recording (:mod:`tfs.model`).
 
-``tfs fit DIR|GLOB|REC... -o MODELS/``: one model per recording, on a Dask cluster (:mod:`tfs.app.batch`)."""
+``tfs fit DIR|GLOB|REC... -o MODELS/``: one model per recording, on a Dask cluster (:mod:`tfs.app.batch`).
+
+``tfs fit --online RECORDING [-o MODEL.json]``: the recording replayed through the streaming learner
+(:mod:`tfs.online`), its error over time on stdout (:mod:`tfs.app.online_fit`)."""
 
 from __future__ import annotations
 
@@ -9,7 +12,8 @@ import sys
 
 from ..batch.cluster import add_cluster_options
 from ..batch.inputs import is_batch
-from ..checks import check_outputs, positive_hz
+from ..checks import UsageError, check_outputs, positive_hz
+from ..online_fit import add_online_options, check_online_options
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -20,8 +24,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("recording", nargs="+",
                    help="recording file (our CSV, a UE-ADL .csv or a UI-PRMD .txt[.gz]); several, a folder or a "
                         "glob make a batch")
-    p.add_argument("-o", "--output", required=True,
-                   help="model file to write (JSON; its folder must exist); for a batch, the models' folder")
+    p.add_argument("-o", "--output", default=None,
+                   help="model file to write (JSON; its folder must exist); for a batch, the models' folder "
+                        "(required, except with --online)")
     p.add_argument("--format", default="auto", choices=["auto", "csv", "ue-adl", "ui-prmd"],
                    help="recording format (default: by file name)")
     p.add_argument("--joints", default=None,
@@ -36,6 +41,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--proved-pieces", action="store_true",
                    help="keep only pieces proved stable at every hold angle, PD-servoed and under computed torque "
                         "(the checks of tfs verify); costs accuracy and fit time")
+    add_online_options(p)
     add_cluster_options(p)
     p.set_defaults(func=run)
     return p
@@ -47,6 +53,14 @@ def run(args) -> int:
 
     from ..batch.jobs import fit_recording, fit_settings
 
+    if args.online:
+        from ..online_fit import run_online
+
+        return run_online(args)
+    check_online_options(args)
+    if args.output is None:
+        raise UsageError("-o/--output is required (the model file, or the models' folder of a batch), except with "
+                         "--online")
     if is_batch(args.recording, args.output):
         from ..batch.commands import batch_fit
 
