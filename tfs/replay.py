@@ -171,6 +171,7 @@ class Planner:
             Planner(model, rate_hz=self.rate_hz, substeps=substeps), rejoin_rate_per_s)
         self.reset()
 
+    from .live_goal import goal, set_goal  # goals changed while it runs (tfs.live_goal: continuity, stability)
     # -- state --------------------------------------------------------------------------------------------------
     def reset(self) -> None:
         """Back to the start posture with the model's start velocity, first pieces active, t = 0."""
@@ -255,7 +256,7 @@ class Planner:
     def finished(self) -> bool:
         """Every DOF in the last segment's last piece and within tolerance of the final goal."""
         last = all(j == len(p) - 1 for j, p in zip(self._j, self._pieces))
-        return last and bool(np.all(np.abs(self._theta - self.model.goal) <= self.tolerance_rad))
+        return last and bool(np.all(np.abs(self._theta - self.goal) <= self.tolerance_rad))
 
     def _ready(self, d: int, at: float, theta_R) -> bool:
         """Triggered policy: may DOF d, due at or before grid position ``at``, hand over now? Its realised angle
@@ -386,9 +387,8 @@ def replay(model: MovementModel, *, rate_hz: float | None = None, policy: str = 
     rate = _rate(rate_hz, model)
     sub = _substeps(substeps)
     D = model.n_dofs
-    if duration_s is not None:
-        if not math.isfinite(duration_s) or duration_s < 0:
-            raise ReplayError(f"duration_s must be a finite time >= 0 [s], got {duration_s!r}")
+    if duration_s is not None and (not math.isfinite(duration_s) or duration_s < 0):
+        raise ReplayError(f"duration_s must be a finite time >= 0 [s], got {duration_s!r}")
     open_ended = policy == "triggered" and duration_s is None
     if duration_s is None:
         duration_s = model.duration_s if not open_ended else (
