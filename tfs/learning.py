@@ -35,12 +35,16 @@ __all__ = [
     "LearningError",
     "savgol_velocity",
     "savgol_window",
+    "SAVGOL_POLYORDER",
     "primitive_regressors",
     "fit_constrained",
     "RecursiveLeastSquares",
     "null_space_basis",
     "DEFAULT_RELATIVE_RIDGE",
 ]
+
+SAVGOL_POLYORDER = 3
+"""Degree of :func:`savgol_velocity`'s local polynomial (the batch fit's and the online learner's)."""
 
 DEFAULT_RELATIVE_RIDGE = 1e-6
 """Default Tikhonov weight of a fit, relative to the mean squared regressor. The bell-shaped velocity regressors
@@ -83,7 +87,8 @@ def _check_rate(rate_hz) -> float:
     return validate_rate_hz(rate_hz, error=LearningError)
 
 
-def savgol_velocity(theta, rate_hz: float, *, window_s: float = 0.09, polyorder: int = 3) -> np.ndarray:
+def savgol_velocity(theta, rate_hz: float, *, window_s: float = 0.09, polyorder: int = SAVGOL_POLYORDER
+                    ) -> np.ndarray:
     """Velocity of uniformly sampled angles by a Savitzky-Golay differentiator.
 
     Parameters
@@ -114,7 +119,7 @@ def savgol_velocity(theta, rate_hz: float, *, window_s: float = 0.09, polyorder:
     return savgol_filter(a, win, polyorder, deriv=1, delta=1.0 / rate, axis=0, mode="interp")
 
 
-def savgol_window(rate_hz: float, window_s: float = 0.09, polyorder: int = 3) -> int:
+def savgol_window(rate_hz: float, window_s: float = 0.09, polyorder: int = SAVGOL_POLYORDER) -> int:
     """The odd number of samples of :func:`savgol_velocity`'s local fit at ``rate_hz`` [Hz] for ``window_s`` [s]
     and ``polyorder``."""
     win = max(polyorder + 2, int(round(window_s * float(rate_hz))) | 1)

@@ -19,13 +19,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.signal import savgol_coeffs, savgol_filter
 
-from ..learning import savgol_window
+from ..learning import SAVGOL_POLYORDER, savgol_window
 from ..segmentation import SegmentationSettings
 
-__all__ = ["LaggedVelocity", "OnlineCuts", "SAVGOL_POLYORDER"]
-
-SAVGOL_POLYORDER = 3
-"""Degree of the local polynomial: :func:`tfs.learning.savgol_velocity`'s default, which the batch fit uses."""
+__all__ = ["LaggedVelocity", "OnlineCuts"]
 
 
 class LaggedVelocity:
