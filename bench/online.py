@@ -15,7 +15,8 @@ ones.
 
 Usage::
 
-    python bench/online.py --json [--data ../shared/data] [--every N] [--forgetting 1.0] [--jobs 1]
+    python bench/online.py --json [--data ../shared/data] [--every N] [--forgetting 1.0] [--jobs 1] [--equivalent]
+        [--rows ROWS.jsonl]
 """
 
 from __future__ import annotations
@@ -50,8 +51,9 @@ def _worst_rel(plan, rec) -> float:
     return float(100 * np.max(e[moving] / rom[moving]))
 
 
-def one(path: str, forgetting: float) -> dict:
-    """The three fits of one recording and their scores (module docstring)."""
+def one(path: str, forgetting: float, equivalent: bool = False) -> dict:
+    """The three fits of one recording and their scores (module docstring); with ``equivalent`` also the batch fit
+    with :func:`tfs.online.batch_equivalent` settings, and the online plan's distance from it."""
     from tfs.datasets import load_recording
     from tfs.model import fit_model
     from tfs.online import learn_online
@@ -68,6 +70,10 @@ def one(path: str, forgetting: float) -> dict:
             cpu = time.process_time() - c0
             kept = learn_online(rec, forgetting=forgetting, rebase=False, force=True)
             batch = fit_model(rec, force=True)
+            if equivalent:
+                from tfs.online import batch_equivalent
+
+                same = replay(fit_model(rec, force=True, settings=batch_equivalent(run.model.fit))).theta
     except Exception as exc:  # noqa: BLE001 - a failure is a result
         return {**out, "error": f"{type(exc).__name__}: {exc}"}
     p_on, p_b, p_kept = (replay(m).theta for m in (run.model, batch, kept.model))
@@ -86,6 +92,9 @@ def one(path: str, forgetting: float) -> dict:
         "slowest_push_ms": float(1e3 * run.push_s.max()),
         "median_push_us": float(1e6 * np.median(run.push_s)),
     })
+    if equivalent:
+        out["online_vs_equivalent_deg"] = float(np.degrees(np.max(np.sqrt(np.mean((p_on[:n] - same[:n]) ** 2,
+                                                                                  axis=0)))))
     return out
 
 
@@ -115,6 +124,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--every", type=int, default=1, help="every N-th recording of the set")
     ap.add_argument("--forgetting", type=float, default=1.0)
     ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--rows", type=Path, default=None, help="append each recording's row to this JSON-lines file")
+    ap.add_argument("--equivalent", action="store_true",
+                    help="also fit with tfs.online.batch_equivalent settings (key online_vs_equivalent_deg)")
     args = ap.parse_args(argv)
     files = _files(args.data, args.every)
     if not files:
@@ -125,13 +137,18 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     rows = []
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        for i, r in enumerate(pool.map(one, map(str, files), [args.forgetting] * len(files))):
+        for i, r in enumerate(pool.map(one, map(str, files), [args.forgetting] * len(files),
+                                              [args.equivalent] * len(files))):
             rows.append(r)
+            if args.rows is not None:
+                with open(args.rows, "a", encoding="utf-8") as fh:
+                    fh.write(json.dumps(r) + "\n")
             print(f"\r{i + 1}/{len(files)} {r['file']}", end="", file=sys.stderr)
     print(file=sys.stderr)
     ok = [r for r in rows if "error" not in r]
     keys = ("online_pct", "batch_pct", "provisional_kept_pct", "online_vs_batch_deg", "learning_pct", "learning_deg",
             "us_per_sample_wall", "us_per_sample_cpu", "slowest_push_ms", "median_push_us")
+    keys += ("online_vs_equivalent_deg",) if args.equivalent else ()
     result = {
         "recordings": len(files), "failures": [{"file": r["file"], "error": r["error"]} for r in rows if "error" in r],
         "forgetting": args.forgetting,
