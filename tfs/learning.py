@@ -261,8 +261,12 @@ class RecursiveLeastSquares:
         if phi.shape != (self.n_primitives,) or not np.all(np.isfinite(phi)) or not np.isfinite(y):
             raise LearningError(f"phi must be a finite vector of length {self.n_primitives} and y finite; "
                                 f"got phi shape {phi.shape}, y={y}")
-        p = self._Z.T @ phi  # regressor in null-space coordinates
-        e = float(y - self._w0 @ phi - self._z @ p)
+        return self._absorb(self._Z.T @ phi, float(y - self._w0 @ phi))  # the regressor in null-space coordinates
+
+    def _absorb(self, p: np.ndarray, r: float) -> float:
+        """The recursion for a null-space regressor ``p`` (N-1,) and target ``r = y - w0 . phi``; the a-priori
+        error."""
+        e = float(r - self._z @ p)
         Pp = self._P @ p
         k = Pp / (self.forgetting + p @ Pp)
         self._z += k * e
@@ -272,11 +276,13 @@ class RecursiveLeastSquares:
         return e
 
     def update_many(self, Phi, y) -> "RecursiveLeastSquares":
-        """Apply :meth:`update` to every row of ``Phi`` (T, N) with targets ``y`` (T,)."""
+        """Apply :meth:`update` to every row of ``Phi`` (T, N) with targets ``y`` (T,), in order (the rows checked
+        and mapped to the null space at once)."""
         Phi = _as_signal("Phi", Phi, ndim=2)
         y = _as_signal("y", y)
-        if Phi.shape[0] != y.shape[0]:
-            raise LearningError(f"Phi has {Phi.shape[0]} rows but y has {y.shape[0]}")
-        for row, target in zip(Phi, y):
-            self.update(row, target)
+        if Phi.shape[0] != y.shape[0] or Phi.shape[1] != self.n_primitives:
+            raise LearningError(f"Phi must have shape (T, {self.n_primitives}) with T = len(y) = {y.shape[0]}, "
+                                f"got {Phi.shape}")
+        for p, r in zip(Phi @ self._Z, y - Phi @ self._w0):
+            self._absorb(p, float(r))
         return self
