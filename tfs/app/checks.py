@@ -11,7 +11,8 @@ from pathlib import Path
 from tfs.files import OutputPathError, output_folder, refuse_overwriting
 
 __all__ = ["MAX_OUTPUT_SAMPLES", "CommandError", "UsageError", "blame", "check_output_folder", "check_outputs",
-           "check_plan", "check_samples", "count", "nonnegative_s", "parse_pushes", "positive", "positive_hz"]
+           "check_plan", "check_samples", "count", "nonnegative_s", "parse_pushes", "positive", "positive_hz",
+           "positive_s"]
 
 MAX_OUTPUT_SAMPLES = 10_000_000
 """Most samples (rows) one command produces: rate x duration beyond it is refused up front (10 million rows of
@@ -63,6 +64,7 @@ def _positive_number(what: str):
 
 positive_hz = _positive_number("a rate in Hz")
 positive = _positive_number("a positive factor")
+positive_s = _positive_number("a duration in seconds")
 
 
 def nonnegative_s(text: str) -> float:

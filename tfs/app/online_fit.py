@@ -13,7 +13,7 @@ import sys
 
 import numpy as np
 
-from .checks import UsageError, blame, check_outputs, positive_hz
+from .checks import UsageError, blame, check_outputs, positive_s
 
 __all__ = ["add_online_options", "check_online_options", "run_online"]
 
@@ -48,7 +48,7 @@ def add_online_options(p: argparse.ArgumentParser) -> None:
                    help="keep the weights learned at the provisional goal (one piece per DOF and segment) instead "
                         "of re-basing each segment at its true goal when it closes")
     g.add_argument("--realtime", action="store_true", help="deliver the samples at the recording's rate")
-    g.add_argument("--every", type=positive_hz, default=None, metavar="S",
+    g.add_argument("--every", type=positive_s, default=None, metavar="S",
                    help="spacing of the table's rows [s] (default 0.5)")
     g.add_argument("--csv", default=None, help="write the error-over-time table as CSV")
     g.add_argument("--plot", default=None, help="write a figure of the error over time (PNG)")
