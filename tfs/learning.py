@@ -34,12 +34,17 @@ from .stepper import Stepper
 __all__ = [
     "LearningError",
     "savgol_velocity",
+    "savgol_window",
+    "SAVGOL_POLYORDER",
     "primitive_regressors",
     "fit_constrained",
     "RecursiveLeastSquares",
     "null_space_basis",
     "DEFAULT_RELATIVE_RIDGE",
 ]
+
+SAVGOL_POLYORDER = 3
+"""Degree of :func:`savgol_velocity`'s local polynomial (the batch fit's and the online learner's)."""
 
 DEFAULT_RELATIVE_RIDGE = 1e-6
 """Default Tikhonov weight of a fit, relative to the mean squared regressor. The bell-shaped velocity regressors
@@ -82,7 +87,8 @@ def _check_rate(rate_hz) -> float:
     return validate_rate_hz(rate_hz, error=LearningError)
 
 
-def savgol_velocity(theta, rate_hz: float, *, window_s: float = 0.09, polyorder: int = 3) -> np.ndarray:
+def savgol_velocity(theta, rate_hz: float, *, window_s: float = 0.09, polyorder: int = SAVGOL_POLYORDER
+                    ) -> np.ndarray:
     """Velocity of uniformly sampled angles by a Savitzky-Golay differentiator.
 
     Parameters
@@ -106,13 +112,18 @@ def savgol_velocity(theta, rate_hz: float, *, window_s: float = 0.09, polyorder:
     a = np.asarray(theta, dtype=float)
     _as_signal("theta", a, ndim=a.ndim if a.ndim in (1, 2) else 1)
     n = a.shape[0]
-    win = max(polyorder + 2, int(round(window_s * rate)) | 1)
-    if win % 2 == 0:
-        win += 1
+    win = savgol_window(rate, window_s, polyorder)
     if n < win:
         raise LearningError(f"theta has {n} samples, fewer than the differentiator window of {win} "
                             f"({window_s} s at {rate} Hz); record longer or shorten window_s")
     return savgol_filter(a, win, polyorder, deriv=1, delta=1.0 / rate, axis=0, mode="interp")
+
+
+def savgol_window(rate_hz: float, window_s: float = 0.09, polyorder: int = SAVGOL_POLYORDER) -> int:
+    """The odd number of samples of :func:`savgol_velocity`'s local fit at ``rate_hz`` [Hz] for ``window_s`` [s]
+    and ``polyorder``."""
+    win = max(polyorder + 2, int(round(window_s * float(rate_hz))) | 1)
+    return win + 1 if win % 2 == 0 else win
 
 
 def primitive_regressors(params: TFSParams, G, *, n_samples: int, rate_hz: float, v0=None
@@ -250,8 +261,12 @@ class RecursiveLeastSquares:
         if phi.shape != (self.n_primitives,) or not np.all(np.isfinite(phi)) or not np.isfinite(y):
             raise LearningError(f"phi must be a finite vector of length {self.n_primitives} and y finite; "
                                 f"got phi shape {phi.shape}, y={y}")
-        p = self._Z.T @ phi  # regressor in null-space coordinates
-        e = float(y - self._w0 @ phi - self._z @ p)
+        return self._absorb(self._Z.T @ phi, float(y - self._w0 @ phi))  # the regressor in null-space coordinates
+
+    def _absorb(self, p: np.ndarray, r: float) -> float:
+        """The recursion for a null-space regressor ``p`` (N-1,) and target ``r = y - w0 . phi``; the a-priori
+        error."""
+        e = float(r - self._z @ p)
         Pp = self._P @ p
         k = Pp / (self.forgetting + p @ Pp)
         self._z += k * e
@@ -261,11 +276,13 @@ class RecursiveLeastSquares:
         return e
 
     def update_many(self, Phi, y) -> "RecursiveLeastSquares":
-        """Apply :meth:`update` to every row of ``Phi`` (T, N) with targets ``y`` (T,)."""
+        """Apply :meth:`update` to every row of ``Phi`` (T, N) with targets ``y`` (T,), in order (the rows checked
+        and mapped to the null space at once)."""
         Phi = _as_signal("Phi", Phi, ndim=2)
         y = _as_signal("y", y)
-        if Phi.shape[0] != y.shape[0]:
-            raise LearningError(f"Phi has {Phi.shape[0]} rows but y has {y.shape[0]}")
-        for row, target in zip(Phi, y):
-            self.update(row, target)
+        if Phi.shape[0] != y.shape[0] or Phi.shape[1] != self.n_primitives:
+            raise LearningError(f"Phi must have shape (T, {self.n_primitives}) with T = len(y) = {y.shape[0]}, "
+                                f"got {Phi.shape}")
+        for p, r in zip(Phi @ self._Z, y - Phi @ self._w0):
+            self._absorb(p, float(r))
         return self
