@@ -162,6 +162,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--whole-body-only", action="store_true", help="only the whole_body key (the UI-PRMD exercises)")
+    ap.add_argument("--start-at-rest", action="store_true",
+                    help="whole_body: start the robot at rest instead of on the plan's start velocity")
     ap.add_argument("--data", type=Path, default=DEFAULT_DATA, help="the datasets (UE-ADL under DIR/ue-adl)")
     ap.add_argument("--every", type=int, default=1, help="every N-th drinking trial (development subsets)")
     ap.add_argument("--only-mid-movement", action="store_true", help="the mid-movement push figures alone")
@@ -169,7 +171,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
     if args.whole_body_only:
-        print(json.dumps({"whole_body": whole_body(load_robot("human"))}))
+        print(json.dumps({"whole_body": whole_body(load_robot("human"), start_at_rest=args.start_at_rest)}))
         return 0
     if args.only_mid_movement:
         rejoin = None if args.no_rejoin else DEFAULT_REJOIN_RATE_PER_S

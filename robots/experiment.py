@@ -24,7 +24,7 @@ from .joint_map import JointMap
 from .models import Robot
 from .recovery import Recovery, measure_recovery
 
-__all__ = ["PushExperiment", "TFSPlanner", "run_push_experiment", "run_model_experiment",
+__all__ = ["PushExperiment", "TFSPlanner", "run_push_experiment", "run_model_experiment", "plan_start_state",
            "PAPER_PUSH", "PAPER_SWITCH_IN_PUSH_S", "mid_movement_push", "parse_push"]
 
 RECOVERY_TOLERANCE_RAD = np.deg2rad(1.0)
@@ -168,7 +168,8 @@ class TFSPlanner:
         self._theta_dot = self._planner.theta_dot
 
     def reset(self, theta_R0) -> None:
-        """Restart the plan at the model's start (``theta_R0`` is not used: the plan starts at rest)."""
+        """Restart the plan at the model's start posture and start velocity (``theta_R0`` is not used;
+        :func:`plan_start_state` puts the robot there)."""
         self._planner.reset()
         self._theta_dot = self._planner.theta_dot
 
@@ -178,6 +179,32 @@ class TFSPlanner:
         theta_ddot = (s.theta_dot - self._theta_dot) * self.rate_hz
         self._theta_dot = s.theta_dot
         return PlanSample(theta=s.theta, theta_dot=s.theta_dot, theta_ddot=theta_ddot)
+
+
+def plan_start_state(model, robot: Robot, joint_map: JointMap) -> tuple[np.ndarray, np.ndarray]:
+    """The robot's initial state on the plan's: the model's start posture and start velocity.
+
+    A recording that starts mid-movement (the UI-PRMD episodes: up to 3.5 rad/s at frame 0) gives a model whose
+    plan starts moving (``model.start_velocity``); a robot started at rest there lags the plan by that velocity
+    and the servo's first torques saturate (measured: ``docs/measurements/robots.md``, "Whole-body runs").
+
+    Parameters
+    ----------
+    model : tfs.model.MovementModel
+        The model (its ``start`` [rad] and ``start_velocity`` [rad/s], canonical coordinates).
+    robot : Robot
+        The robot; the joints the map does not drive start at the zero posture, at rest.
+    joint_map : JointMap
+        Maps the model's DOFs (in the model's order).
+
+    Returns
+    -------
+    tuple of ndarray
+        q0, shape (nq,) [rad], and qd0, shape (nv,) [rad/s].
+    """
+    q0 = joint_map.to_q(np.asarray(model.start, dtype=float), robot.neutral())
+    qd0 = joint_map.rate_to_v(np.asarray(model.start_velocity, dtype=float), np.zeros(robot.nv))
+    return q0, qd0
 
 
 @dataclass(frozen=True)

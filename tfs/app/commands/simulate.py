@@ -64,7 +64,7 @@ def run(args) -> int:
     import numpy as np
 
     from robots.control import ControlSettings, PlantDivergedError, simulate
-    from robots.experiment import TFSPlanner
+    from robots.experiment import TFSPlanner, plan_start_state
     from robots.joint_map import load_joint_map_for
     from robots.models import load_body, load_robot
     from tfs.params import SERVO_GAINS
@@ -95,15 +95,15 @@ def run(args) -> int:
     if n_ticks * args.substeps > MAX_PLANT_STEPS:
         raise UsageError(f"--substeps {args.substeps} x {n_ticks} control periods is more plant steps than the limit "
                          f"of {MAX_PLANT_STEPS:,}; lower --substeps or --rate")
-    q0 = jm.to_q(np.asarray(model.start, dtype=float), robot.neutral())
+    q0, qd0 = plan_start_state(model, robot, jm)  # on the plan: a model may start moving
     try:
         with blame("MODEL", args.model):
             try:
                 control = ControlSettings(rate_hz=args.rate, substeps=args.substeps,
                                           kp=SERVO_GAINS.kp_per_s2 if args.kp is None else args.kp,
                                           kd=SERVO_GAINS.kd_per_s if args.kd is None else args.kd)
-                res = simulate(robot, jm, planner, duration_s=duration, control=control, q0=q0, pushes=pushes,
-                               progress=_progress)
+                res = simulate(robot, jm, planner, duration_s=duration, control=control, q0=q0, qd0=qd0,
+                               pushes=pushes, progress=_progress)
             except PlantDivergedError as exc:  # the options' doing, not the model's
                 raise CommandError(f"--push / --rate / --substeps: {exc}") from None
     except BaseException:
