@@ -120,7 +120,7 @@ def test_the_m07_arm_passes_the_gimbal_lock_without_diverging(human):
 
     model = fit_model(load_ui_prmd(bundled("m07_s01_e01_angles.txt.gz")))
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the start transient saturates (measured, docs/measurements/robots.md)
+        warnings.simplefilter("ignore")  # saturation is not what this test checks
         run = perform_whole_body(model, human, settle_s=0.2)
     abduction = run.result.q[:, human.joint_index("right_shoulder_X")]
     assert abduction.min() < np.pi / 2 < abduction.max()
