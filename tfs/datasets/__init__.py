@@ -16,7 +16,7 @@ The defects of the real files the loaders were built against are in ``docs/measu
 from .benchmark import arm_recording_files, iter_arm_recordings, load_arm_recording
 from .bundled_files import BUNDLED, BUNDLED_DEFAULT, bundled
 from .formats import FORMATS, detect_format, load_recording, load_recording_for
-from .ue_adl import UE_ADL_COLUMNS, UE_ADL_RATE_HZ, UE_ADL_TASKS, UeAdlInfo, load_ue_adl
+from .ue_adl import UE_ADL_COLUMNS, UE_ADL_EXTRA_COLUMNS, UE_ADL_RATE_HZ, UE_ADL_TASKS, UeAdlInfo, load_ue_adl
 from .ui_prmd import (
     UI_PRMD_KINECT_COLUMNS,
     UI_PRMD_KINECT_JOINTS,
@@ -36,6 +36,7 @@ __all__ = [
     "BUNDLED_DEFAULT",
     "FORMATS",
     "UE_ADL_COLUMNS",
+    "UE_ADL_EXTRA_COLUMNS",
     "UE_ADL_RATE_HZ",
     "UE_ADL_TASKS",
     "UI_PRMD_KINECT_COLUMNS",

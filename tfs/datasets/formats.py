@@ -117,7 +117,8 @@ def load_recording(
     unit : {'rad', 'deg'}, optional
         Angle unit of CSV / npy files (default 'rad'); the datasets are degrees (only None or 'deg' accepted).
     joints : sequence of str, optional
-        Columns to keep, in order (CSV and UE-ADL: canonical names; UI-PRMD: canonical arm names or any column
+        Columns to keep, in order (CSV and UE-ADL: canonical names, for UE-ADL also those of
+        :data:`tfs.datasets.UE_ADL_EXTRA_COLUMNS`; UI-PRMD: canonical arm names or any column
         as ``<joint>.<axis>``, see :func:`load_ui_prmd`); for .npy/.npz without names, the names of the array's
         columns.
 
@@ -137,7 +138,7 @@ def load_recording(
     if fmt in ("ue-adl", "ui-prmd"):
         if unit not in (None, "deg"):
             raise RecordingError(f"{p}: {fmt} files are in degrees; unit={unit!r} cannot apply (leave it out)")
-        rec = load_ue_adl(p) if fmt == "ue-adl" else load_ui_prmd(p, joints=joints)
+        rec = load_ue_adl(p, all_columns=joints is not None) if fmt == "ue-adl" else load_ui_prmd(p, joints=joints)
         if rate_hz is not None and abs(rate_hz - rec.rate_hz) > 1e-6 * rec.rate_hz:
             raise RecordingError(f"{p}: {fmt} files are sampled at {rec.rate_hz:g} Hz; rate_hz={rate_hz:g} cannot apply")
         return rec.select(joints) if joints is not None and fmt == "ue-adl" else rec

@@ -20,6 +20,11 @@ elbow flexion-extension               <side>_elbow_flexion        +1    flexion 
 
 The angles are relative to the authors' static calibration pose, so offsets are not anatomical zeros (shoulder
 flexion is about -37 deg with the hand on the table).
+
+With ``all_columns=True`` the other six angle columns come too (:data:`UE_ADL_EXTRA_COLUMNS`), named
+``<side>_scapula_X`` ... ``<side>_wrist_deviation`` and kept as recorded (sign +1); the dataset documents neither
+their axes nor their signs (the convention a robot map assumes for them is stated with the map,
+``robots/data/joint_maps/README.md``).
 """
 
 from __future__ import annotations
@@ -34,7 +39,8 @@ from ..io_csv import read_table
 from ..recording import Recording, RecordingError, format_ranges
 from .common import canonical_arm, check_side
 
-__all__ = ["UE_ADL_RATE_HZ", "UE_ADL_COLUMNS", "UE_ADL_TASKS", "UE_ADL_NAME", "UeAdlInfo", "load_ue_adl"]
+__all__ = ["UE_ADL_RATE_HZ", "UE_ADL_COLUMNS", "UE_ADL_EXTRA_COLUMNS", "UE_ADL_TASKS", "UE_ADL_NAME", "UeAdlInfo",
+           "load_ue_adl"]
 
 UE_ADL_RATE_HZ = 100.0
 """Sampling rate of every UE-ADL file [Hz]."""
@@ -46,6 +52,17 @@ UE_ADL_COLUMNS: dict[str, str] = {
     "elbow_flexion": "elbow flexion-extension",
 }
 """Canonical DOF suffix to UE-ADL header name (sign +1 for all; module docstring)."""
+
+UE_ADL_EXTRA_COLUMNS: dict[str, str] = {
+    "scapula_X": "Scap_X",
+    "scapula_Y": "Scap_Y",
+    "scapula_Z": "Scap_Z",
+    "forearm_rotation": "forearm pronation-supination",
+    "wrist_flexion": "wrist flexion-extension",
+    "wrist_deviation": "wrist radial-ulnar deviation",
+}
+"""DOF name suffix (after ``right_`` / ``left_``) to UE-ADL header name of the columns beyond the four arm DOFs,
+loaded with ``all_columns=True`` as recorded (sign +1)."""
 
 UE_ADL_TASKS = {"F": "reach forward", "A": "reach across", "D": "drinking", "C": "comb hair"}
 """Task letter of the file name to the task in words."""
@@ -82,8 +99,8 @@ class UeAdlInfo:
     dataset: str = "ue-adl"
 
 
-def load_ue_adl(path: str | os.PathLike[str], *, side: str | None = None) -> Recording:
-    """Load the four arm DOFs of a UE-ADL angle file.
+def load_ue_adl(path: str | os.PathLike[str], *, side: str | None = None, all_columns: bool = False) -> Recording:
+    """Load the four arm DOFs of a UE-ADL angle file (and its other angle columns with ``all_columns``).
 
     Parameters
     ----------
@@ -91,11 +108,14 @@ def load_ue_adl(path: str | os.PathLike[str], *, side: str | None = None) -> Rec
         ``ADLnnn<Task><Side><Trial>angles.csv`` (100 Hz, degrees, no time column).
     side : {'R', 'L'}, optional
         The arm recorded; by default read from the file name. Must agree with the name when both say.
+    all_columns : bool
+        Also the file's columns of :data:`UE_ADL_EXTRA_COLUMNS` (those it has), after the arm DOFs.
 
     Returns
     -------
     Recording
-        ``joint_names`` = the side's canonical arm DOFs, ``angles_rad`` shape (n_frames, 4) [rad], time
+        ``joint_names`` = the side's canonical arm DOFs (then, with ``all_columns``, ``<side>_scapula_X`` ...
+        ``<side>_wrist_deviation``), ``angles_rad`` shape (n_frames, 4 or more) [rad], time
         ``k / 100`` s, ``info`` a :class:`UeAdlInfo`.
 
     Raises
@@ -123,8 +143,13 @@ def load_ue_adl(path: str | os.PathLike[str], *, side: str | None = None) -> Rec
             f"(header: {', '.join(table.header)})"
         )
     idx = [table.header.index(UE_ADL_COLUMNS[key]) for key in UE_ADL_COLUMNS]
-    raw = table.values[:, idx]
     names = canonical_arm(the_side)
+    if all_columns:
+        prefix = names[0].split("_", 1)[0] + "_"
+        extra = [key for key, col in UE_ADL_EXTRA_COLUMNS.items() if col in table.header]
+        idx += [table.header.index(UE_ADL_EXTRA_COLUMNS[key]) for key in extra]
+        names = tuple(names) + tuple(prefix + key for key in extra)
+    raw = table.values[:, idx]
     for j, col in enumerate(idx):
         bad = np.flatnonzero(~np.isfinite(raw[:, j]))
         if bad.size:

@@ -36,8 +36,8 @@ def fit_settings(args) -> dict:
 def all_mapped_joints(path: str, settings: dict) -> list[str]:
     """``--joints all``: the recorded joints of ``path`` that a shipped joint map of ``settings["robot"]`` drives.
 
-    Among every column of a UI-PRMD file (Vicon or Kinect), the file's joints otherwise; how many are left out is
-    said on stderr.
+    Among every column of a UI-PRMD file (Vicon or Kinect) or a UE-ADL file (``all_columns``), the file's joints
+    otherwise; how many are left out is said on stderr.
 
     Parameters
     ----------
@@ -60,7 +60,7 @@ def all_mapped_joints(path: str, settings: dict) -> list[str]:
 
     from robots.joint_map import mapped_dofs
     from robots.models import load_robot
-    from tfs.datasets import detect_format, load_recording, load_ui_prmd
+    from tfs.datasets import detect_format, load_recording, load_ue_adl, load_ui_prmd
 
     from ..checks import CommandError
 
@@ -68,6 +68,8 @@ def all_mapped_joints(path: str, settings: dict) -> list[str]:
     fmt = detect_format(str(path)) if settings["format"] == "auto" else settings["format"]
     if fmt == "ui-prmd":  # every column, named <joint>.<axis> (Vicon or Kinect)
         names = list(load_ui_prmd(path, all_columns=True).joint_names)
+    elif fmt == "ue-adl":  # the arm DOFs and the scapula, forearm and wrist columns
+        names = list(load_ue_adl(path, all_columns=True).joint_names)
     else:
         names = list(load_recording(path, format=settings["format"], rate_hz=settings["rate_hz"],
                                     unit=settings["unit"]).joint_names)
