@@ -16,11 +16,13 @@ EXPECTED_SECTIONS = [
     "Figure 2: fit of a real elbow reach",
     "Stability claims (proofs/)",
     "The humanoid: computed-torque control at 420 Hz, and the push (Figure 6)",
+    "The whole body: a UI-PRMD exercise with every mapped DOF driven",
     "The Virtual Trainer: a patient's execution scored, and the corrected demonstration",
     "What this run used",
 ]
 EXPECTED_FIGURES = ["figure1.png", "figure2.png", "figure3.png", "figure5.png", "figure6.png", "torques.png",
-                    "postures.png", "trainer_comparison.png", "trainer_postures.png", "trainer_angles.png"]
+                    "postures.png", "whole_body_postures.png", "whole_body_traces.png", "trainer_comparison.png",
+                    "trainer_postures.png", "trainer_angles.png"]
 
 pytestmark = pytest.mark.slow  # the quick demo, built once for the module
 
@@ -86,6 +88,9 @@ def test_report_states_the_numbers_of_the_run(quick_report):
     assert "segment switch at" in md  # the push is placed over a sub-goal switch
     assert "sha256" in md and "version casadi" in md
     assert re.search(r"Score [0-9]+ / 100", md) and "right shoulder flexion moves" in md
+    whole = re.search(r"the (\d+) columns that a joint map of human drives.*Tracking RMS: at most ([0-9.]+) deg.*"
+                      r"non-finite values: 0; peak torque / URDF limit ([0-9.]+)", md)
+    assert whole and int(whole.group(1)) == 22 and float(whole.group(2)) <= 0.1 and float(whole.group(3)) < 1.0
     assert (out / "model.json").is_file()
 
 

@@ -259,8 +259,8 @@ def run_report(model_path: str | Path | None, out_dir: str | Path, *, settings: 
 
 def _finish(report: Report, out: Path, settings: DemoSettings, params: TFSParams, model, path, t_start: float, log,
             *, figure2: bool, trainer: bool = False) -> ReportRun:
-    """The stages every report shares (paper figures, claims, humanoid), the demo's Virtual Trainer
-    (``trainer``), provenance, and the files."""
+    """The stages every report shares (paper figures, claims, humanoid), the demo's whole-body exercise and
+    Virtual Trainer (``trainer``), provenance, and the files."""
     figdir = out / "figures"
     stage_paper_figures(report, figdir, params)
     if figure2:
@@ -270,7 +270,9 @@ def _finish(report: Report, out: Path, settings: DemoSettings, params: TFSParams
         stage_robot(report, figdir, model, settings)
     if trainer:
         from .virtual_trainer import stage_trainer
+        from .whole_body import stage_whole_body
 
+        stage_whole_body(report, figdir, settings)
         stage_trainer(report, figdir, settings)
     _provenance(report, settings, params, path, time.perf_counter() - t_start)
     html_path, _ = report.write(out)

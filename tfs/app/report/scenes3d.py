@@ -14,7 +14,7 @@ from robots.models import RobotError
 
 from .document import run_stage
 
-__all__ = ["add_push_scenes", "add_trainer_scene"]
+__all__ = ["add_push_scenes", "add_run_scene", "add_trainer_scene"]
 
 _COLOR_ROBOT = 0xD8C8B0
 _COLOR_GHOST = 0x2F6FDF
@@ -104,6 +104,34 @@ def add_push_scenes(sec, robot, exp) -> None:
                  + ghost)]
 
     _add(sec, "3d view: humanoid runs", build)
+
+
+def add_run_scene(sec, robot, run, scene_id: str, caption: str) -> None:
+    """Add one run of ``robot`` as a 3D view to ``sec``.
+
+    Parameters
+    ----------
+    sec : Section
+        The section.
+    robot : robots.models.Robot
+        The robot of the run.
+    run : robots.control.SimulationResult
+        The run.
+    scene_id : str
+        The view's HTML id (unique in the report).
+    caption : str
+        The caption under the view.
+    """
+    def build():
+        from robots.scene3d import FRAME_RATE_HZ, Scene, actor, scene_embed
+
+        n = _frames(run, FRAME_RATE_HZ)
+        scene = Scene(title=caption, fps=FRAME_RATE_HZ, n_frames=n, actors=(
+            actor("run", f"{robot.name}, computed torque at {run.rate_hz:g} Hz", _visuals(robot), run.q,
+                  rate_hz=run.rate_hz, color=_COLOR_ROBOT),))
+        return [(scene_embed(scene, scene_id), f"{caption} ({FRAME_RATE_HZ:g} frames/s; drag to turn the view)")]
+
+    _add(sec, f"3d view: {scene_id}", build)
 
 
 def add_trainer_scene(sec, demo) -> None:
