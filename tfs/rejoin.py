@@ -61,8 +61,10 @@ class Rejoin:
         self.anchors = [list(a) for a in anchors]
         n = len(self.anchors)
         self.e0, self.ed0, self.t0 = np.zeros(n), np.zeros(n), np.zeros(n)
+        self._b = np.zeros(n)  # e0' + omega e0, kept from the last switch (at() evaluates it every period)
         self._zero = np.zeros(n)
         self._zero.setflags(write=False)
+        self._last = (None, None)  # (t_s, at(t_s)): a period's end is the next period's start
         self.active = False
 
     @classmethod
@@ -95,6 +97,8 @@ class Rejoin:
         self.e0[:] = 0.0
         self.ed0[:] = 0.0
         self.t0[:] = 0.0
+        self._b[:] = 0.0
+        self._last = (None, None)
         self.active = False
 
     def at(self, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -112,14 +116,16 @@ class Rejoin:
         """
         if not self.active:
             return self._zero, self._zero, self._zero
+        if self._last[0] == t_s:
+            return self._last[1]
         w = self.omega
         s = np.maximum(t_s - self.t0, 0.0)
-        a, b = self.e0, self.ed0 + w * self.e0
+        a, b = self.e0, self._b
         decay = np.exp(-w * s)
-        e = (a + b * s) * decay
-        ed = (b - w * (a + b * s)) * decay
-        edd = (-2.0 * w * b + w * w * (a + b * s)) * decay
-        return e, ed, edd
+        p = a + b * s
+        out = p * decay, (b - w * p) * decay, (-2.0 * w * b + w * w * p) * decay
+        self._last = (t_s, out)
+        return out
 
     def switch(self, d: int, n: int, t_s: float, theta: float, theta_dot: float) -> tuple[float, float]:
         """DOF ``d`` switches to its piece ``n`` (its ``n``-th switch, from 1) at ``t_s`` with the plan at
@@ -145,5 +151,7 @@ class Rejoin:
         rec = self.anchors[d]
         th_rec, v_rec = rec[n - 1] if 0 < n <= len(rec) else (theta, theta_dot)
         self.e0[d], self.ed0[d], self.t0[d] = theta - th_rec, theta_dot - v_rec, t_s
+        self._b[d] = self.ed0[d] + self.omega * self.e0[d]
+        self._last = (None, None)
         self.active = bool(np.any(self.e0 != 0.0) or np.any(self.ed0 != 0.0))
         return th_rec, v_rec

@@ -306,25 +306,25 @@ class Planner:
         PlanSample
             The plan at the end of the period (new arrays).
         """
-        st = self._stepper
+        st, rj, rate = self._stepper, self._rejoin, self.rate_hz
         tr = None
         if theta_R is not None:
             tr = np.asarray(theta_R, dtype=float)
             if tr.shape != self._offset.shape or not np.isfinite(tr).all():
                 raise ReplayError(f"theta_R must be {self.model.n_dofs} finite angles [rad], got {theta_R!r}")
         k = self._tick
-        cur = float(k)
-        self._take_over(cur, tr)
-        rj = self._rejoin
-        while cur < k + 1:
-            at = min(period_events(self._due, k, after=cur), default=float(k + 1))
-            rel = None if tr is None else tr - self._offset - (0.0 if rj is None else rj.at(cur / self.rate_hz)[0])
-            _served(lambda: st.step(rel, h_s=(at - cur) / self.rate_hz), self.rate_hz)
+        cur, end = float(k), float(k + 1)
+        if min(self._due) <= cur:  # nothing is due in most periods: no take-over, one stretch
+            self._take_over(cur, tr)
+        while cur < end:
+            at = end if min(self._due) >= end else min(period_events(self._due, k, after=cur), default=end)
+            rel = None if tr is None else tr - self._offset - (0.0 if rj is None else rj.at(cur / rate)[0])
+            _served(lambda: st.step(rel, h_s=(at - cur) / rate), rate)
             cur = at
-            if cur < k + 1:
+            if cur < end:
                 self._take_over(cur, tr)
         self._tick += 1
-        e, ed, edd = (0.0, 0.0, 0.0) if rj is None else rj.at(self._tick / self.rate_hz)
+        e, ed, edd = (0.0, 0.0, 0.0) if rj is None else rj.at(self._tick / rate)
         self._theta = theta = self._offset + st.theta + e
         self._theta_dot = theta_dot = st.theta_dot + ed
         self._theta_ddot = theta_ddot = st.theta_ddot + edd
