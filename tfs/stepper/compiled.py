@@ -11,7 +11,7 @@ import functools
 from ..codegen import compile_library
 from .scheme import driver_functions
 
-__all__ = ["compiled_step", "ERRORS"]
+__all__ = ["compiled_step", "ERRORS", "AdvanceCall"]
 
 _DRIVER_C = r"""
 #include <math.h>
@@ -73,6 +73,25 @@ int tfs_advance_{tag}(int n_dofs, int n, double* x, double* v, const double* w, 
     return 0;
 }}
 
+/* The arguments of tfs_advance in one struct, filled once by the caller (tfs.stepper.workspace), who sets h,
+   max_step and tolerance before each call: one pointer to convert per call instead of twenty arguments. */
+#ifndef TFS_CALL_DEFINED
+#define TFS_CALL_DEFINED
+struct tfs_call {{
+    int n_dofs, n;
+    double *x, *v;
+    const double *w, *G, *theta_R, *tau, *gamma, *eps, *beta, *mu;
+    double h, max_step, tolerance, min_step;
+    long long max_steps;
+    double *theta, *theta_dot, *theta_ddot;
+}};
+#endif
+int tfs_advance_call_{tag}(const struct tfs_call* c) {{
+    return tfs_advance_{tag}(c->n_dofs, c->n, c->x, c->v, c->w, c->G, c->theta_R, c->tau, c->gamma, c->eps,
+                             c->beta, c->mu, c->h, c->max_step, c->tolerance, c->min_step, c->max_steps, c->theta,
+                             c->theta_dot, c->theta_ddot);
+}}
+
 /* n_steps periods of h; theta_R_seq (n_steps x n_dofs) is held over each period (ignored without feedback).
    Records the state after every period, row 0 = initial. */
 int tfs_rollout_{tag}(int n_dofs, int n, int n_steps, double* x, double* v, const double* w,
@@ -93,6 +112,18 @@ int tfs_rollout_{tag}(int n_dofs, int n, int n_steps, double* x, double* v, cons
     return 0;
 }}
 """
+
+class AdvanceCall(ctypes.Structure):
+    """The arguments of one compiled advance (``struct tfs_call``): the workspace's pointers, set once, and the
+    step settings, set before every call."""
+
+    _fields_ = ([("n_dofs", ctypes.c_int), ("n", ctypes.c_int)]
+                + [(name, ctypes.c_void_p) for name in ("x", "v", "w", "G", "theta_R", "tau", "gamma", "eps", "beta",
+                                                        "mu")]
+                + [(name, ctypes.c_double) for name in ("h", "max_step", "tolerance", "min_step")]
+                + [("max_steps", ctypes.c_longlong)]
+                + [(name, ctypes.c_void_p) for name in ("theta", "theta_dot", "theta_ddot")])
+
 
 ERRORS = {1: "the compiled TFS step reported an error",
            2: "the state is too stiff to step: more than {max} ROS2 steps would be needed for one period",
@@ -123,5 +154,9 @@ def compiled_step(n_primitives: int):
         ro.argtypes = ([ctypes.c_int] * 3 + [ctypes.c_void_p] * 10 + [ctypes.c_double] * 4 + [ctypes.c_longlong]
                        + [ctypes.c_void_p] * 5)
         handles["rollout", fb] = ro
+        call = getattr(lib, f"tfs_advance_call_{'fb' if fb else 'free'}")
+        call.restype = ctypes.c_int
+        call.argtypes = [ctypes.c_void_p]
+        handles["call", fb] = call
     handles["lib"] = lib  # keep the library alive
     return handles

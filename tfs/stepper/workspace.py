@@ -8,6 +8,7 @@ through CasADi (slower, the same numbers to round-off), with a warning.
 
 from __future__ import annotations
 
+import ctypes
 import math
 import warnings
 from dataclasses import dataclass
@@ -16,7 +17,7 @@ import numpy as np
 
 from ..codegen import compiler
 from ..params import TFSParams, validate_rate_hz
-from .compiled import ERRORS, compiled_step
+from .compiled import ERRORS, AdvanceCall, compiled_step
 from .scheme import (DEFAULT_MAX_STEP_S, DEFAULT_TOLERANCE_RAD, MAX_RATE_HZ, MAX_STEPS_PER_CALL, MIN_RATE_HZ,
                      MIN_STEP_S, control_step, next_step_s, ros2_step_function)
 
@@ -139,6 +140,10 @@ class Stepper:
         self._ptrs = tuple(a.ctypes.data for a in (self.x, self.v, self.w, self.G, self._theta_R, self.tau,
                                                     self.gamma, self.eps, self.beta, self.mu))
         self._out_ptrs = tuple(a.ctypes.data for a in (self.theta, self.theta_dot, self.theta_ddot))
+        # step()'s arguments in one struct (the buffers above never move: they are only written in place)
+        self._call = AdvanceCall(self.n_dofs, self.n_primitives, *self._ptrs, 0.0, 0.0, 0.0, MIN_STEP_S,
+                                 MAX_STEPS_PER_CALL, *self._out_ptrs)
+        self._call_ptr = ctypes.addressof(self._call)
         self._observe()
 
     # -- configuration ------------------------------------------------------------------------------------------
@@ -189,9 +194,11 @@ class Stepper:
         if not (h >= 0 and math.isfinite(h)):
             raise ValueError(f"h_s must be a finite duration >= 0 [s], got {h_s!r}")
         if self._handles is not None:
-            self._check(self._handles[feedback](self.n_dofs, self.n_primitives, *self._ptrs, h, self.max_step_s,
-                                                self.tolerance_rad, MIN_STEP_S,
-                                                MAX_STEPS_PER_CALL, *self._out_ptrs))
+            call = self._call
+            call.h, call.max_step, call.tolerance = h, self.max_step_s, self.tolerance_rad
+            rc = self._handles["call", feedback](self._call_ptr)
+            if rc:
+                self._check(rc)
         else:
             self._advance_casadi(feedback, h)
 
