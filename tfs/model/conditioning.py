@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..driver import run_chain
-from ..stepper import StepperError
+from ..stepper import Stepper, StepperError
 from .fit_piece import FittedPiece
 from .settings import DEFAULT_FIT
 
@@ -122,20 +122,34 @@ def chain_gain(pieces, theta0: float, v0: float, rate_hz: float, rom_rad: float,
 def piece_map(piece: FittedPiece, th: float, v: float, rate_hz: float, rom_rad: float) -> PieceMap | None:
     """One piece's part of :func:`chain_gain` from the chain state (th, v) [rad, rad/s]; None if it runs away."""
     k0, k1, params = piece.k0, piece.k1, piece.params
-    chain = [piece.chain_piece(rate_hz)]
     d = max(1e-3 * math.sqrt(params.eps / DEFAULT_FIT.eps_rel), 1e-6 * rom_rad, 1e-9)
-    runs = []
+    starts = [(th + 0.0, v + 0.0), (th + d, v + 0.0), (th + 0.0, v + d / GAIN_TIME_S)]  # as run_chain got them
     try:
-        for dth, dv in ((0.0, 0.0), (d, 0.0), (0.0, d / GAIN_TIME_S)):
-            runs.append(run_chain(chain, theta0=th + dth, v0=v + dv, rate_hz=rate_hz, n_steps=k1 - k0,
-                                  t0_s=k0 / rate_hz))
-    except StepperError:
+        theta, theta_dot = _runs(piece, starts, rate_hz, k1 - k0)
+    except StepperError:  # the step limit counts the three rows together: each run alone decides
+        try:
+            runs = [run_chain([piece.chain_piece(rate_hz)], theta0=a, v0=b, rate_hz=rate_hz, n_steps=k1 - k0,
+                              t0_s=k0 / rate_hz) for a, b in starts]
+        except StepperError:
+            return None
+        theta, theta_dot = np.column_stack([r.theta for r in runs]), np.column_stack([r.theta_dot for r in runs])
+    if not np.all(np.isfinite(theta)):
         return None
-    base, a, b = runs
-    if not all(np.all(np.isfinite(r.theta)) for r in runs):
-        return None
-    M = np.array([[a.theta[-1] - base.theta[-1], b.theta[-1] - base.theta[-1]],
-                  [GAIN_TIME_S * (a.theta_dot[-1] - base.theta_dot[-1]),
-                   GAIN_TIME_S * (b.theta_dot[-1] - base.theta_dot[-1])]]) / d
-    g = max(float(np.max(np.abs(a.theta - base.theta))), float(np.max(np.abs(b.theta - base.theta)))) / d
-    return PieceMap(M=M, inside=g, theta_end=float(base.theta[-1]), v_end=float(base.theta_dot[-1]))
+    dth, dthd = theta[:, 1:] - theta[:, :1], theta_dot[-1, 1:] - theta_dot[-1, 0]
+    M = np.array([dth[-1], GAIN_TIME_S * dthd]) / d
+    g = float(np.max(np.abs(dth), axis=0).max()) / d
+    return PieceMap(M=M, inside=g, theta_end=float(theta[-1, 0]), v_end=float(theta_dot[-1, 0]))
+
+
+def _runs(piece: FittedPiece, starts, rate_hz: float, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """The piece run over ``n_steps`` samples from each (theta [rad], theta' [rad/s]) of ``starts`` at once, as
+    :func:`tfs.driver.run_chain` runs it from each: one stepper row per start (the compiled loop chooses every
+    row's steps on its own, so each row is that run to the last bit). Returns theta and theta' (absolute), shape
+    (n_steps + 1, len(starts))."""
+    n, N = len(starts), piece.params.n_primitives
+    th0 = np.array([a for a, _ in starts])
+    st = Stepper(n, piece.params, rate_hz=rate_hz)
+    st.configure(G=[float(piece.goal) - a for a, _ in starts], w=np.tile(np.asarray(piece.weights, float), (n, 1)))
+    st.reset(np.zeros((n, N)), np.repeat(np.array([b for _, b in starts], dtype=float)[:, None], N, axis=1))
+    r = st.run(int(n_steps))
+    return th0 + r.theta, r.theta_dot
