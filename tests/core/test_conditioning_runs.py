@@ -43,3 +43,32 @@ def test_piece_map_is_the_three_runs_bit_for_bit(seed):
     assert found is not None
     assert np.array_equal(found.M, M) and found.inside == g
     assert found.theta_end == th_end and found.v_end == v_end
+
+
+def _gain_every_norm(maps, inside):
+    """chain_gain's maximum as first written: the spectral norm of every product."""
+    gain = 0.0
+    for j in range(len(maps)):
+        P = np.eye(2)
+        for k in range(j, len(maps)):
+            gain = max(gain, inside[k] * float(np.linalg.norm(P, 2)))
+            P = maps[k] @ P
+    return gain
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, "rank_one"])
+def test_chain_gain_is_the_maximum_over_every_product(seed, monkeypatch):
+    """chain_gain skips the SVD of a product whose Frobenius norm cannot raise the gain: the same gain exactly
+    (rank one: the Frobenius norm is the spectral norm, and every longer product raises the gain by 1e-6)."""
+    import tfs.model.conditioning as conditioning
+    from tfs.model.conditioning import PieceMap, chain_gain
+
+    rng = np.random.default_rng(0 if seed == "rank_one" else seed)
+    n = 25
+    u = np.array([0.6, 0.8])
+    maps = [(1.0 + 1e-6) * np.outer(u, u) if seed == "rank_one" else rng.normal(0.0, 0.8, (2, 2)) for _ in range(n)]
+    inside = [1.0] * n if seed == "rank_one" else rng.uniform(0.1, 3.0, n).tolist()
+    fake = iter([PieceMap(M=m, inside=g, theta_end=float(i), v_end=0.0) for i, (m, g) in enumerate(zip(maps, inside))])
+    monkeypatch.setattr(conditioning, "piece_map", lambda *a: next(fake))
+    pieces = [FittedPiece(k0=i, k1=i + 1, goal=0.0, weights=np.full(20, 0.05), params=PAPER) for i in range(n)]
+    assert chain_gain(pieces, 0.0, 0.0, RATE, 1.0) == _gain_every_norm(maps, inside)

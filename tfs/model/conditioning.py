@@ -112,7 +112,9 @@ def chain_gain(pieces, theta0: float, v0: float, rate_hz: float, rom_rad: float,
     for j in range(len(maps)):
         P = np.eye(2)
         for k in range(j, len(maps)):
-            gain = max(gain, inside[k] * float(np.linalg.norm(P, 2)))
+            # ||P||_2 <= ||P||_F: the SVD only where the product could raise the gain (the same maximum, cheaper)
+            if inside[k] * math.hypot(*P.ravel().tolist()) * (1.0 + 1e-9) >= gain:
+                gain = max(gain, inside[k] * float(np.linalg.norm(P, 2)))
             P = maps[k] @ P
             if not np.all(np.isfinite(P)):
                 return math.inf
