@@ -40,6 +40,7 @@ import sympy as sp
 
 from tfs.params import SERVO_GAINS, ServoGains
 from tfs.stability import exact as X
+from tfs.stability.definite import blocked_rhp_count
 from tfs.stability.jacobians import jacobian_functions
 from tfs.stability.pdl import check_pdl_cover, pdl_cover
 from tfs.stability.pieces import (INTERVAL_MAX_LEAVES, PieceSystem, blocked_matrix,
@@ -247,7 +248,9 @@ def _refute_at(sys: PieceSystem, alpha_f: float, re_f: float, h_lo, h_hi, ev: di
 
     The witness is a short rational alpha* (alpha_f to 24 bits) checked exactly to lie in the hold interval's
     alpha range [alpha_lo, alpha_hi] (alpha(h) is continuous on the hold interval, so some hold h* of it has
-    alpha(h*) = alpha*), with Routh's count > 0 on the exact characteristic polynomial at alpha*; ``hold_rad`` is
+    alpha(h*) = alpha*), with an exact count > 0 of A(alpha*)'s eigenvalues with Re > 0 (the inertia theorem,
+    :func:`tfs.stability.definite.blocked_rhp_count`, else Routh's count on the exact characteristic polynomial:
+    the same number); ``hold_rad`` is
     h* in floats. (The exact alpha of a float hold has ~280-bit terms: Routh on it costs 6x more.) Where alpha*
     falls outside the range, the float hold's exact alpha is used instead."""
     a_lo, a_hi, _ = _alpha_range(sys)
@@ -263,7 +266,9 @@ def _refute_at(sys: PieceSystem, alpha_f: float, re_f: float, h_lo, h_hi, ev: di
             return None
         alpha = _alpha_of_hold(sys, X.exact(h))
         exact_kind = "hold"
-    n_rhp = X.routh_rhp_count(X.blocked_charpoly(alpha, sys.weights, sys.tau, sys.beta, sys.mu))
+    n_rhp = blocked_rhp_count(alpha, sys.weights, sys.tau, sys.beta, sys.mu)  # the inertia theorem, exact
+    if n_rhp is None:  # no inertia certificate found: Routh's count (the same number, slower)
+        n_rhp = X.routh_rhp_count(X.blocked_charpoly(alpha, sys.weights, sys.tau, sys.beta, sys.mu))
     if not n_rhp:
         return None
     hold = float(X.exact(sys.theta_switch_rad) + X.exact(h))

@@ -275,12 +275,21 @@ def _grid_positive_definite(M: list, bits: int) -> bool:
 def positive_definite(M: list, *, ldl_fallback: bool = True) -> tuple[bool, str]:
     """(True, '') when the symmetric rational matrix M is positive definite, else (False, why); exact.
 
-    First through its rounding to an integer grid and an exact bound on the rounding (fast); when that margin is too
+    First by a congruence of M times its common denominator to a diagonally dominant integer matrix
+    (:mod:`tfs.stability.definite`), then through its rounding to an integer grid and an exact bound on the rounding;
+    when that margin is too
     small, by exact LDL^T in rationals (skipped with ``ldl_fallback=False``: then False may also mean 'margin too
     small for the grid'; True is exact either way)."""
     n = len(M)
     if any(M[i][j] != M[j][i] for i in range(n) for j in range(i)):
         return False, "not symmetric"
+    from .definite import rational_congruence_positive_definite
+
+    fast = rational_congruence_positive_definite(M)
+    if fast is True:
+        return True, ""
+    if fast is False:
+        return False, "an integer vector z has z^T M z <= 0"
     if _grid_positive_definite(M, 32) or _grid_positive_definite(M, 64) or _grid_positive_definite(M, 160):
         return True, ""
     if not ldl_fallback:

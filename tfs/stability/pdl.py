@@ -44,6 +44,8 @@ from fractions import Fraction
 
 import numpy as np
 
+from .definite import congruence_positive_definite
+
 __all__ = ["PDL_DEGREE", "PDL_MAX_INTERVALS", "PdlCover", "sigma_parts_float", "propose_coefficients",
            "float_bernstein_ok", "bernstein_coefficients", "positive_definite_int", "check_pdl_interval",
            "pdl_cover", "check_pdl_cover", "sigma_range"]
@@ -303,12 +305,17 @@ def _leading_minors_positive(M: list) -> bool:
 
 
 def positive_definite_int(M: list) -> bool:
-    """Whether the symmetric integer matrix M is positive definite, exactly. First M's entries floored to a grid
+    """Whether the symmetric integer matrix M is positive definite, exactly. First by a congruence to a diagonally
+    dominant matrix (:func:`tfs.stability.definite.congruence_positive_definite`: True, or False with an integer
+    z having z^T M z <= 0), when that decides; then M's entries floored to a grid
     of 2^s (32, then 64 bits for the largest): M = 2^s (Mr + E) with 0 <= E_ij < 1, E symmetric, so
     ||E||_2 <= ||E||_F < n and Mr - n I > 0 gives M > 0 (Weyl); else M itself. False: not positive definite."""
     n = len(M)
     if any(M[i][j] != M[j][i] for i in range(n) for j in range(i)):
         return False
+    fast = congruence_positive_definite(M)  # a congruence decides most matrices (tfs.stability.definite)
+    if fast is not None:
+        return fast
     top = max(abs(v) for row in M for v in row).bit_length()
     for bits in (32, 64):
         s = top - bits

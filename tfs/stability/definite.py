@@ -1,0 +1,309 @@
+"""Fast exact decisions on symmetric integer matrices (python-flint in C): positive definiteness by a congruence,
+and an unstable eigenvalue of a rational matrix by Lyapunov's inertia theorem.
+
+**Positive definite by a congruence** (:func:`congruence_positive_definite`). For an integer lower triangular R with
+positive diagonal (nonsingular), Y = R M R^T is congruent to M, so M > 0 iff Y > 0 (Sylvester's law of inertia);
+a symmetric Y with Y_ii > sum_(j != i) |Y_ij| for every i is positive definite (Gershgorin: every eigenvalue
+lambda has lambda >= Y_ii - sum_(j != i) |Y_ij| for some i). R is the float inverse Cholesky factor of M, its rows
+scaled to 2^30 and rounded: Y is then close to a positive diagonal matrix, and the integer test decides. Both
+products and the test are exact integer arithmetic; the floats only choose R. A float Cholesky that fails
+proposes instead an integer z (the eigenvector of the smallest float eigenvalue, rounded): z^T M z <= 0, exactly,
+shows M is not positive definite. Either test may be inconclusive (None); the callers then decide M by its
+leading principal minors (fraction-free elimination), as before: the answer is the same, only faster.
+
+**An eigenvalue with Re > 0** (:func:`unstable_by_inertia`). For a real matrix A and a symmetric P with
+Q = A^T P + P A > 0: no eigenvalue of A lies on the imaginary axis (A z = i w z gives z^* Q z = 0), and the number
+of eigenvalues of A with Re > 0 equals the number of positive eigenvalues of P (the inertia theorem of Ostrowski
+and Schneider). P is the float solution of A^T P + P A = I rounded to a dyadic grid; Q > 0 is checked exactly and
+P's inertia is read from the signs of its leading principal minors (Jacobi's rule, all of them nonzero), exactly.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["congruence_positive_definite", "rational_congruence_positive_definite", "fmpz_matrix",
+           "rational_matrix", "unstable_by_inertia", "blocked_rhp_count", "CONGRUENCE_BITS"]
+
+CONGRUENCE_BITS = 30
+"""Bits of the rows of the integer congruence R (each row scaled so that its largest entry is 2^30)."""
+_P_GRID_BITS = 40
+
+
+def _flint():
+    try:
+        import flint
+    except ImportError:  # pragma: no cover - python-flint is a dependency
+        return None
+    return flint
+
+
+def fmpz_matrix(M):
+    """A python-flint ``fmpz_mat`` of an integer matrix (list of rows of int, or an fmpz_mat); None without
+    python-flint.
+
+    Parameters
+    ----------
+    M : list of list of int or fmpz_mat
+        The matrix.
+
+    Returns
+    -------
+    fmpz_mat or None
+    """
+    flint = _flint()
+    if flint is None:
+        return None
+    if isinstance(M, flint.fmpz_mat):
+        return M
+    try:
+        return flint.fmpz_mat(M)
+    except (TypeError, ValueError):  # entries that are not Python ints (e.g. gmpy2's mpz)
+        return flint.fmpz_mat([[int(v) for v in row] for row in M])
+
+
+def rational_matrix(M):
+    """(N, den): an exact rational matrix (rows of Fraction, gmpy2 mpq or int) as an integer ``fmpz_mat`` N and a
+    positive integer den with M = N / den; None without python-flint.
+
+    Parameters
+    ----------
+    M : list of list of rational
+        The matrix.
+
+    Returns
+    -------
+    tuple of (fmpz_mat, int) or None
+    """
+    flint = _flint()
+    if flint is None:
+        return None
+    Q = flint.fmpq_mat([[flint.fmpq(int(v.numerator), int(v.denominator)) for v in row] for row in M])
+    N, den = Q.numer_denom()
+    return N, int(den)
+
+
+def rational_congruence_positive_definite(M) -> bool | None:
+    """:func:`congruence_positive_definite` on an exact rational symmetric matrix times its common denominator.
+
+    Parameters
+    ----------
+    M : list of list of rational
+        Symmetric (Fraction, gmpy2 mpq or int entries).
+
+    Returns
+    -------
+    bool or None
+        As :func:`congruence_positive_definite`.
+    """
+    try:
+        conv = rational_matrix(M)
+    except (TypeError, ValueError, AttributeError):
+        return None
+    if conv is None:
+        return None
+    return congruence_positive_definite([[int(v) for v in row] for row in conv[0].tolist()])
+
+
+def _float_of(M, Mz) -> np.ndarray:
+    """A float matrix proportional to the integer matrix (its entries shifted to about 60 bits when large)."""
+    if not hasattr(M, "entries"):
+        try:
+            F = np.array(M, dtype=float)
+            if np.all(np.isfinite(F)):
+                return F
+        except (TypeError, ValueError, OverflowError):
+            pass
+    ints = [int(v) for v in Mz.entries()]
+    top = max((abs(v) for v in ints), default=0).bit_length()
+    s = max(0, top - 60)
+    n = Mz.nrows()
+    return np.array([float(v >> s) for v in ints]).reshape(n, Mz.ncols())
+
+
+def _diagonally_dominant(Y) -> bool:
+    n = Y.nrows()
+    e = Y.entries()
+    for i in range(n):
+        row = e[i * n:(i + 1) * n]
+        d = row[i]
+        if not d > 0:
+            return False
+        off = sum(abs(v) for v in row) - d
+        if not d > off:
+            return False
+    return True
+
+
+def congruence_positive_definite(M, approx=None) -> bool | None:
+    """Decide a symmetric integer matrix positive definite by a congruence (module docstring), exactly.
+
+    Entries over 52 bits are first floored to a grid 2^s: M = 2^s (Mr + E) with 0 <= E_ij < 1, E symmetric, so
+    ||E||_2 < n and Mr - n I > 0 gives M > 0 (Weyl); the congruence test runs on Mr - n I.
+
+    Parameters
+    ----------
+    M : list of list of int or fmpz_mat
+        Symmetric (not checked here: the callers check it).
+    approx : ndarray, optional
+        A float matrix proportional (by a positive factor) to M; default: M's entries in floats. Only chooses
+        the congruence.
+
+    Returns
+    -------
+    bool or None
+        True: M > 0 (proved); False: an integer z has z^T M z <= 0 (proved not positive definite); None: not
+        decided here (or python-flint missing).
+    """
+    flint = _flint()
+    if flint is None:
+        return None
+    if isinstance(M, flint.fmpz_mat):
+        M = [[int(v) for v in row] for row in M.tolist()]
+    n = len(M)
+    if n == 0:
+        return None
+    M = [[int(v) for v in row] for row in M] if not isinstance(M[0][0], int) else M
+    top = max(max(max(row), -min(row)) for row in M).bit_length()
+    s = top - 52
+    Mr = M if s <= 0 else [[(v >> s) - (n if i == j else 0) for j, v in enumerate(row)] for i, row in enumerate(M)]
+    F = np.array(Mr, dtype=float) if approx is None else np.asarray(approx, dtype=float)
+    if F.shape != (n, n) or not np.all(np.isfinite(F)):
+        return None
+    F = 0.5 * (F + F.T)
+    try:
+        L = np.linalg.cholesky(F)
+    except np.linalg.LinAlgError:
+        L = None
+    if L is None or not np.all(np.isfinite(L)) or not np.all(np.diag(L) > 0):
+        return _refuted(M, F)
+    Linv = np.tril(np.linalg.inv(L))
+    scale = np.abs(Linv).max(axis=1)
+    if not np.all(np.isfinite(scale)) or not np.all(scale > 0):
+        return None
+    R = np.tril(np.rint(Linv / scale[:, None] * 2.0 ** CONGRUENCE_BITS))
+    if not np.all(np.diag(R) > 0):
+        return None  # R must be nonsingular: lower triangular with a positive diagonal
+    Rz = flint.fmpz_mat(R.astype(np.int64).tolist())
+    if _diagonally_dominant(Rz * flint.fmpz_mat(Mr) * Rz.transpose()):
+        return True
+    return None
+
+
+def _refuted(M, F) -> bool | None:
+    """False when the rounded eigenvector z of F's smallest eigenvalue has z^T M z <= 0 (exact), else None."""
+    flint = _flint()
+    try:
+        _, vec = np.linalg.eigh(F)
+    except np.linalg.LinAlgError:
+        return None
+    v = vec[:, 0]
+    if not np.all(np.isfinite(v)) or not np.abs(v).max() > 0:
+        return None
+    z = np.rint(v / np.abs(v).max() * 2.0 ** CONGRUENCE_BITS).astype(np.int64)
+    zz = flint.fmpz_mat([[int(x)] for x in z])
+    if (zz.transpose() * flint.fmpz_mat(M) * zz)[0, 0] <= 0:
+        return False
+    return None
+
+
+def _leading_minor_signs(Mz) -> list | None:
+    """Signs of the leading principal minors of an integer matrix (fraction-free LU without row swaps); None when
+    one vanishes (a row swap)."""
+    flint = _flint()
+    n = Mz.nrows()
+    P, _, _, U = Mz.fflu()
+    if P != flint.fmpz_mat(n, n, [1 if i == j else 0 for i in range(n) for j in range(n)]):
+        return None
+    signs = []
+    for k in range(n):
+        d = U[k, k]
+        if d == 0:
+            return None
+        signs.append(1 if d > 0 else -1)
+    return signs
+
+
+def unstable_by_inertia(A_rational) -> int | None:
+    """The number of eigenvalues with Re > 0 of an exact rational matrix, by the inertia theorem (module
+    docstring); None when the certificate is not found (then nothing is shown: the caller counts otherwise).
+
+    Parameters
+    ----------
+    A_rational : list of list of rational
+        The square matrix A (Fraction, gmpy2 mpq or int entries).
+
+    Returns
+    -------
+    int or None
+        The exact count (>= 0), or None.
+    """
+    from scipy.linalg import solve_continuous_lyapunov
+
+    flint = _flint()
+    if flint is None:
+        return None
+    m = len(A_rational)
+    Af = np.array([[float(v) for v in row] for row in A_rational])
+    if not np.all(np.isfinite(Af)):
+        return None
+    try:
+        Pf = solve_continuous_lyapunov(Af.T, np.eye(m))
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    Pf = 0.5 * (Pf + Pf.T)
+    top = float(np.abs(Pf).max()) if Pf.size else 0.0
+    if not np.isfinite(top) or top == 0:
+        return None
+    g = _P_GRID_BITS - math.frexp(top)[1]
+    Pi = np.rint(Pf * 2.0 ** g)
+    Pi = np.triu(Pi) + np.triu(Pi, 1).T  # exactly symmetric
+    if np.abs(Pi).max() >= 2.0 ** 53:
+        return None
+    Pz = flint.fmpz_mat(Pi.astype(np.int64).tolist())  # P = Pz / 2^g
+    Az, _ = rational_matrix(A_rational)  # A = Az / den, den > 0
+    X = Az.transpose() * Pz
+    Q = X + X.transpose()  # a positive multiple of A^T P + P A
+    if congruence_positive_definite(Q) is not True:
+        return None
+    signs = _leading_minor_signs(Pz)
+    if signs is None:
+        return None
+    negative = sum(1 for a, b in zip([1] + signs, signs) if a != b)  # Jacobi: sign changes of 1, D_1, ..., D_m
+    return m - negative
+
+
+def blocked_rhp_count(alpha, w, tau, beta, mu) -> int | None:
+    """Eigenvalues with Re > 0 of the blocked Jacobian A(alpha) = [[0, I], [-alpha T K, -alpha T]] (K = beta I +
+    mu 1 w^T; :mod:`tfs.stability.exact`), exactly, by :func:`unstable_by_inertia`; None when its certificate is
+    not found (the caller then takes Routh's count on the characteristic polynomial, which is the same number).
+
+    Parameters
+    ----------
+    alpha : rational or float
+        The gain (taken exactly).
+    w, tau : array_like, shape (N,)
+        Weights, time constants (their exact binary values).
+    beta, mu : float
+        [1/s].
+
+    Returns
+    -------
+    int or None
+    """
+    from .exact import exact
+
+    alpha, beta, mu = exact(alpha), exact(beta), exact(mu)
+    w, tau = [exact(x) for x in w], [exact(t) for t in tau]
+    n = len(w)
+    zero = exact(0)
+    A = [[zero] * (2 * n) for _ in range(2 * n)]
+    for i in range(n):
+        A[i][n + i] = exact(1)
+        at = alpha * tau[i]
+        for j in range(n):
+            A[n + i][j] = -at * ((beta if i == j else zero) + mu * w[j])
+        A[n + i][n + i] = -at
+    return unstable_by_inertia(A)
