@@ -4,7 +4,8 @@ and an unstable eigenvalue of a rational matrix by Lyapunov's inertia theorem.
 **Positive definite by a congruence** (:func:`congruence_positive_definite`). For an integer lower triangular R with
 positive diagonal (nonsingular), Y = R M R^T is congruent to M, so M > 0 iff Y > 0 (Sylvester's law of inertia);
 a symmetric Y with Y_ii > sum_(j != i) |Y_ij| for every i is positive definite (Gershgorin: every eigenvalue
-lambda has lambda >= Y_ii - sum_(j != i) |Y_ij| for some i). R is the float inverse Cholesky factor of M, its rows
+lambda has lambda >= Y_ii - sum_(j != i) |Y_ij| for some i), and Y_ii > 0 with
+Y_ii^2 > (n - 1) sum_(j != i) Y_ij^2 implies it (Cauchy-Schwarz; the sums are the diagonal of Y Y). R is the float inverse Cholesky factor of M, its rows
 scaled to 2^30 and rounded: Y is then close to a positive diagonal matrix, and the integer test decides. Both
 products and the test are exact integer arithmetic; the floats only choose R. A float Cholesky that fails
 proposes instead an integer z (the eigenvector of the smallest float eigenvalue, rounded): z^T M z <= 0, exactly,
@@ -25,7 +26,8 @@ import math
 import numpy as np
 
 __all__ = ["congruence_positive_definite", "rational_congruence_positive_definite", "fmpz_matrix",
-           "rational_matrix", "unstable_by_inertia", "blocked_rhp_count", "CONGRUENCE_BITS"]
+           "rational_matrix", "unstable_by_inertia", "blocked_rhp_count", "lyapunov_hurwitz",
+           "servo_lyapunov_exact", "CONGRUENCE_BITS"]
 
 CONGRUENCE_BITS = 30
 """Bits of the rows of the integer congruence R (each row scaled so that its largest entry is 2^30)."""
@@ -124,15 +126,16 @@ def _float_of(M, Mz) -> np.ndarray:
 
 
 def _diagonally_dominant(Y) -> bool:
+    """Y_ii > 0 and Y_ii^2 > (n - 1) sum_(j != i) Y_ij^2 for every i (the row sums of squares are the diagonal of
+    Y Y, Y symmetric): then Y_ii > sum_(j != i) |Y_ij| (Cauchy-Schwarz), so Y > 0 (Gershgorin)."""
     n = Y.nrows()
-    e = Y.entries()
+    Y2 = Y * Y
     for i in range(n):
-        row = e[i * n:(i + 1) * n]
-        d = row[i]
+        d = Y[i, i]
         if not d > 0:
             return False
-        off = sum(abs(v) for v in row) - d
-        if not d > off:
+        d2 = d * d
+        if not d2 > (n - 1) * (Y2[i, i] - d2):
             return False
     return True
 
@@ -253,16 +256,9 @@ def unstable_by_inertia(A_rational) -> int | None:
         Pf = solve_continuous_lyapunov(Af.T, np.eye(m))
     except (ValueError, np.linalg.LinAlgError):
         return None
-    Pf = 0.5 * (Pf + Pf.T)
-    top = float(np.abs(Pf).max()) if Pf.size else 0.0
-    if not np.isfinite(top) or top == 0:
+    Pz = _grid_matrix(flint, Pf)  # P = Pz / 2^g
+    if Pz is None:
         return None
-    g = _P_GRID_BITS - math.frexp(top)[1]
-    Pi = np.rint(Pf * 2.0 ** g)
-    Pi = np.triu(Pi) + np.triu(Pi, 1).T  # exactly symmetric
-    if np.abs(Pi).max() >= 2.0 ** 53:
-        return None
-    Pz = flint.fmpz_mat(Pi.astype(np.int64).tolist())  # P = Pz / 2^g
     Az, _ = rational_matrix(A_rational)  # A = Az / den, den > 0
     X = Az.transpose() * Pz
     Q = X + X.transpose()  # a positive multiple of A^T P + P A
@@ -307,3 +303,93 @@ def blocked_rhp_count(alpha, w, tau, beta, mu) -> int | None:
             A[n + i][j] = -at * ((beta if i == j else zero) + mu * w[j])
         A[n + i][n + i] = -at
     return unstable_by_inertia(A)
+
+
+def lyapunov_hurwitz(A_rational) -> bool:
+    """True when a Lyapunov matrix proves the exact rational matrix A Hurwitz: P, the float solution of
+    A^T P + P A = -I rounded to a dyadic grid, has P > 0 and -(A^T P + P A) > 0, both decided exactly
+    (:func:`congruence_positive_definite`, then the leading principal minors). False proves nothing.
+
+    Parameters
+    ----------
+    A_rational : list of list of rational
+        The square matrix A.
+
+    Returns
+    -------
+    bool
+    """
+    from scipy.linalg import solve_continuous_lyapunov
+
+    from .pdl import positive_definite_int
+
+    flint = _flint()
+    if flint is None:
+        return False
+    m = len(A_rational)
+    Af = np.array([[float(v) for v in row] for row in A_rational])
+    if not np.all(np.isfinite(Af)):
+        return False
+    try:
+        Pf = solve_continuous_lyapunov(Af.T, -np.eye(m))
+    except (ValueError, np.linalg.LinAlgError):
+        return False
+    Pz = _grid_matrix(flint, Pf)
+    if Pz is None:
+        return False
+    Az, _ = rational_matrix(A_rational)
+    X = Az.transpose() * Pz
+    Mz = -(X + X.transpose())  # a positive multiple of -(A^T P + P A)
+    return all(positive_definite_int([[int(v) for v in row] for row in Z.tolist()]) for Z in (Pz, Mz))
+
+
+def _grid_matrix(flint, Pf):
+    """The symmetric float matrix rounded to the grid 2^-40 of its largest entry, as integers (fmpz_mat), or None."""
+    Pf = 0.5 * (Pf + Pf.T)
+    top = float(np.abs(Pf).max()) if Pf.size else 0.0
+    if not np.isfinite(top) or top == 0:
+        return None
+    g = _P_GRID_BITS - math.frexp(top)[1]
+    Pi = np.rint(Pf * 2.0 ** g)
+    Pi = np.triu(Pi) + np.triu(Pi, 1).T  # exactly symmetric
+    if np.abs(Pi).max() >= 2.0 ** 53:
+        return None
+    return flint.fmpz_mat(Pi.astype(np.int64).tolist())
+
+
+def servo_lyapunov_exact(alpha, w, tau, beta, mu, kp, kd) -> bool:
+    """:func:`lyapunov_hurwitz` on the PD-servo loop's Jacobian (:func:`tfs.stability.exact.servo_matrix_float`,
+    state x, v, q, q'), built exactly.
+
+    Parameters
+    ----------
+    alpha : rational or float
+        The gain at the equilibrium x_i = G.
+    w, tau : array_like, shape (N,)
+        Weights, time constants.
+    beta, mu, kp, kd : float
+        [1/s], [1/s], [1/s^2], [1/s].
+
+    Returns
+    -------
+    bool
+        True: Hurwitz (proved); False proves nothing.
+    """
+    from .exact import exact
+
+    alpha, beta, mu, kp, kd = (exact(v) for v in (alpha, beta, mu, kp, kd))
+    w, tau = [exact(x) for x in w], [exact(t) for t in tau]
+    n = len(w)
+    zero = exact(0)
+    J = [[zero] * (2 * n + 2) for _ in range(2 * n + 2)]
+    for i in range(n):
+        J[i][n + i] = exact(1)
+        at = alpha * tau[i]
+        for j in range(n):
+            J[n + i][j] = -at * ((beta if i == j else zero) + mu * w[j])
+        J[n + i][n + i] = -at
+        J[n + i][2 * n] = at * mu
+        J[2 * n + 1][i] = kp * w[i]
+    J[2 * n][2 * n + 1] = exact(1)
+    J[2 * n + 1][2 * n], J[2 * n + 1][2 * n + 1] = -kp, -kd
+    return lyapunov_hurwitz(J)

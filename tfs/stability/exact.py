@@ -365,6 +365,10 @@ def servo_lyapunov_hurwitz(alpha, w, tau, beta, mu, kp, kd) -> bool:
     nothing (the caller then counts roots with Routh)."""
     from scipy.linalg import solve_continuous_lyapunov
 
+    from .definite import servo_lyapunov_exact
+
+    if servo_lyapunov_exact(alpha, w, tau, beta, mu, kp, kd):  # the same check in integers (python-flint)
+        return True
     n = len(w)
     Jf = servo_matrix_float(float(alpha), w, tau, float(beta), float(mu), float(kp), float(kd))
     try:
