@@ -192,6 +192,14 @@ def _minus_tk(w: tuple, tau: tuple, beta: float, mu: float) -> tuple[dict, list]
     return {(n + i, j): -tau[i] * ((beta if i == j else 0) + mu * w[j]) for i in range(n) for j in range(n)}, tau
 
 
+@functools.lru_cache(maxsize=64)
+def _minus_tk_int(w: tuple, tau: tuple, beta: float, mu: float) -> tuple[dict, int]:
+    """The block -T K of :func:`_minus_tk` as integers times 2^e, and e (one piece's, computed once)."""
+    tk, _ = _minus_tk(w, tau, beta, mu)
+    e = _pow2_scale(tk.values())
+    return {ij: int(v * 2 ** e) for ij, v in tk.items()}, e
+
+
 def bernstein_coefficients(C, lo, hi, w, tau, beta, mu) -> tuple[list, list]:
     """The Bernstein coefficients of M(t) on the sigma sub-interval [lo, hi] (module docstring), exact, each
     scaled by one positive integer; and C_0 scaled likewise (its P(0)).
@@ -213,19 +221,23 @@ def bernstein_coefficients(C, lo, hi, w, tau, beta, mu) -> tuple[list, list]:
         The D + 1 integer matrices B_i (positive multiples of the exact ones), and an integer multiple of C_0.
     """
     lo, hi = _exact(lo), _exact(hi)
-    tk, tau = _minus_tk(tuple(float(x) for x in w), tuple(float(t) for t in tau), float(beta), float(mu))
+    key = (tuple(float(x) for x in w), tuple(float(t) for t in tau), float(beta), float(mu))
+    _, tau = _minus_tk(*key)
+    tk_int, e_tk = _minus_tk_int(*key)  # -T K times 2^e_tk, integers
     n = len(tau)
     m = 2 * n
     d = C.shape[0] - 1
     # hat A0 + lo hat A1 and (hi - lo) hat A1, scaled by one power of two 2^eb into integers
     d0 = {(n + i, n + i): -lo * tau[i] for i in range(n)}
     d1 = {(n + i, n + i): -(hi - lo) * tau[i] for i in range(n)}
-    eb = max(_pow2_scale(tk.values()), _pow2_scale(list(d0.values()) + list(d1.values())))
+    eb = max(e_tk, _pow2_scale(list(d0.values()) + list(d1.values())))
     B0i = [[0] * m for _ in range(m)]
     B1i = [[0] * m for _ in range(m)]
     for i in range(n):
         B0i[i][n + i] = 2 ** eb
-    for (i, j), v in list(tk.items()) + list(d0.items()):
+    for (i, j), v in tk_int.items():
+        B0i[i][j] = v << (eb - e_tk)
+    for (i, j), v in d0.items():
         B0i[i][j] = int(v * 2 ** eb)
     for (i, j), v in d1.items():
         B1i[i][j] = int(v * 2 ** eb)
@@ -237,7 +249,7 @@ def bernstein_coefficients(C, lo, hi, w, tau, beta, mu) -> tuple[list, list]:
         raise ValueError("the coefficients are not on their grid")
     if not np.array_equal(Cint, np.transpose(Cint, (0, 2, 1))):
         raise ValueError("the coefficients of P(t) are not symmetric")  # the argument needs P(t) symmetric
-    Ci = [[[int(v) for v in row] for row in Cint[k].astype(np.int64).tolist()] for k in range(d + 1)]
+    Ci = Cint.astype(np.int64).tolist()  # Python ints
     mat = _backend()
     B0m, B1m = mat(B0i), mat(B1i)
     N = [None] * (d + 2)
