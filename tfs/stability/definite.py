@@ -22,6 +22,7 @@ P's inertia is read from the signs of its leading principal minors (Jacobi's rul
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
@@ -253,7 +254,9 @@ def unstable_by_inertia(A_rational) -> int | None:
     if not np.all(np.isfinite(Af)):
         return None
     try:
-        Pf = solve_continuous_lyapunov(Af.T, np.eye(m))
+        with warnings.catch_warnings():  # an eigenvalue pair summing to ~0: the exact check decides
+            warnings.simplefilter("ignore", RuntimeWarning)
+            Pf = solve_continuous_lyapunov(Af.T, np.eye(m))
     except (ValueError, np.linalg.LinAlgError):
         return None
     Pz = _grid_matrix(flint, Pf)  # P = Pz / 2^g
@@ -331,7 +334,9 @@ def lyapunov_hurwitz(A_rational) -> bool:
     if not np.all(np.isfinite(Af)):
         return False
     try:
-        Pf = solve_continuous_lyapunov(Af.T, -np.eye(m))
+        with warnings.catch_warnings():  # an eigenvalue pair summing to ~0: the exact check decides
+            warnings.simplefilter("ignore", RuntimeWarning)
+            Pf = solve_continuous_lyapunov(Af.T, -np.eye(m))
     except (ValueError, np.linalg.LinAlgError):
         return False
     Pz = _grid_matrix(flint, Pf)

@@ -323,7 +323,7 @@ def positive_definite_int(M: list) -> bool:
     of 2^s (32, then 64 bits for the largest): M = 2^s (Mr + E) with 0 <= E_ij < 1, E symmetric, so
     ||E||_2 <= ||E||_F < n and Mr - n I > 0 gives M > 0 (Weyl); else M itself. False: not positive definite."""
     n = len(M)
-    if any(M[i][j] != M[j][i] for i in range(n) for j in range(i)):
+    if [list(col) for col in zip(*M)] != [list(row) for row in M]:  # not symmetric
         return False
     fast = congruence_positive_definite(M)  # a congruence decides most matrices (tfs.stability.definite)
     if fast is not None:
