@@ -14,8 +14,15 @@ v = x_i', runs (the mu-coupling sees only e: theta_R - theta = e, so the primiti
 (Young's inequality, 2 c p u <= (c - beta) p^2 + c^2 u^2 / (c - beta)) wherever c > beta, with any
 k >= c^2 / (c - beta). Along the band B = {X_lo <= |x_i| <= X_hi}, c = tau_i a(x_i) lies in [c_lo, c_hi]
 (a is even and increasing in |x|), and c^2/(c - beta) is convex in c, so k_i = max of its two end values
-bounds it on B when c_lo > beta. Here X_hi = 2 |G| and X_lo^2 = max(0, (2 beta / tau_min - gamma)(G^2 + eps))
-(so c >= 2 beta on B for every tau_i >= tau_min).
+bounds it on B when c_lo > beta. Here X_hi = 2 |G| and X_lo^2 = max(0, (r beta / tau_min - gamma)(G^2 + eps)),
+r = :data:`C_LO_REL` (so c >= r beta > beta on B for every tau_i >= tau_min; k_i is set by c_hi = tau_max a(2G),
+some thousands, so r near 1 costs little).
+
+**Which pieces it cannot cover.** c = tau_i a(x_i) must exceed beta on the band, and a(x) = gamma + x^2/(G^2 + eps)
+is about x^2/eps for small moves: where tau_min a(G) <= r beta (|G| about sqrt(eps) or less, eps = 0.005 S^2) the
+band is empty. When even tau_min a(G) <= beta, this V_i is no dissipation function near the goal for the slowest
+primitive (its -2 (c - beta) p^2 term is >= 0); such a piece needs another quadratic (p = v + lambda y with a
+c-dependent cross term), which is not built.
 
 **Consequence.** If |y| <= Y' (a rational with X_lo <= |G| - Y', |G| + Y' <= X_hi, checked exactly) then x_i is
 in B; V_i >= beta^2 y^2, so the sublevel {V_i < beta^2 Y'^2} lies in B. Hence, from any time t0 with
@@ -40,7 +47,11 @@ from tfs.params import SERVO_GAINS, ServoGains
 
 from .obligations import Certificate, Verdict, tool_versions
 
-__all__ = ["error_energy_matrix", "piece_cascade", "cascade_certificate"]
+__all__ = ["error_energy_matrix", "piece_cascade", "cascade_certificate", "C_LO_REL"]
+
+C_LO_REL = Fraction(9, 8)
+"""The band keeps c = tau_i a(x_i) >= C_LO_REL beta (any value > 1 makes the lemma hold; k_i <= c^2/(c - beta)
+grows as it nears 1 only at c_lo, where c_lo^2/(c_lo - beta) = 10.1 beta is far below the c_hi end)."""
 
 
 def _q(v) -> Fraction:
@@ -71,10 +82,10 @@ def piece_cascade(sys) -> tuple[bool, dict]:
     if not (beta > 0 and mu >= 0 and taus[0] > 0 and G > 0):
         return False, {"why": "needs beta > 0, mu >= 0, tau > 0 and G != 0"}
     d = G * G + eps
-    x_lo2 = max(Fraction(0), (2 * beta / taus[0] - gam) * d)
+    x_lo2 = max(Fraction(0), (C_LO_REL * beta / taus[0] - gam) * d)
     x_hi = 2 * G
     if not x_lo2 < G * G:
-        return False, {"why": "empty band: a(G) tau_min <= 2 beta (G^2 small against eps)"}
+        return False, {"why": f"empty band: a(G) tau_min <= {float(C_LO_REL):g} beta (G^2 small against eps)"}
     y = Fraction(float(G) - math.sqrt(float(x_lo2))) * Fraction(999, 1000)
     y = min(y, G)
     if not (y > 0 and (G - y) ** 2 >= x_lo2 and G + y <= x_hi):
@@ -83,8 +94,8 @@ def piece_cascade(sys) -> tuple[bool, dict]:
     ks = []
     for t in taus:
         c_lo, c_hi = t * a_lo, t * a_hi
-        if not c_lo >= 2 * beta:
-            return False, {"why": f"c_lo = tau a(X_lo) < 2 beta at tau = {float(t):g}"}
+        if not c_lo >= C_LO_REL * beta:
+            return False, {"why": f"c_lo = tau a(X_lo) < {float(C_LO_REL):g} beta at tau = {float(t):g}"}
         ks.append(max(c * c / (c - beta) for c in (c_lo, c_hi)))
     level = beta * beta * y * y
     e_min = level / (max(ks) * mu * mu) if mu > 0 else None

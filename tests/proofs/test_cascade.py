@@ -54,3 +54,28 @@ def test_a_tiny_move_is_not_covered_and_the_model_obligation_is_open():
     cert = cascade_certificate([("a", _system(0.8)), ("b", small)])
     assert cert.verdict is Verdict.OPEN and cert.evidence["pieces_covered"] == 1
     assert cascade_certificate([("a", _system(0.8)), ("c", _system(-0.5))]).verdict is Verdict.PROVED
+
+
+def _g_for_ratio(r):
+    """G with tau_min a(G) = r beta (a(G) = gamma + G^2 / (G^2 + eps))."""
+    q = r * PARAMS.beta / PARAMS.tau_min - PARAMS.gamma  # = G^2 / (G^2 + eps)
+    return float(np.sqrt(q * PARAMS.eps / (1 - q)))
+
+
+def test_a_move_between_beta_and_2_beta_is_covered_and_its_dissipation_holds():
+    from proofs.cascade import C_LO_REL
+
+    sys = _system(_g_for_ratio(1.5))
+    ok, ev = piece_cascade(sys)
+    assert ok, ev
+    rng = np.random.default_rng(1)
+    G, beta, mu, Y, k = sys.G, sys.beta, sys.mu, ev["Y_rad"], ev["k_max"]
+    for _ in range(2000):
+        y, v, e = rng.uniform(-Y, Y), rng.uniform(-5, 5), rng.uniform(-1, 1)
+        c = rng.choice(sys.tau) * (sys.gamma + (G + y) ** 2 / (G * G + sys.eps))
+        assert c >= float(C_LO_REL) * beta * (1 - 1e-12)
+        p = v + beta * y
+        Vdot = 2 * p * (c * (-v - beta * y + mu * e) + beta * v) + 2 * beta ** 2 * y * v
+        assert Vdot <= k * (mu * e) ** 2 + 1e-9 * (1 + abs(Vdot))
+    below = piece_cascade(_system(_g_for_ratio(float(C_LO_REL) * 0.99)))
+    assert not below[0] and "band" in below[1]["why"]
