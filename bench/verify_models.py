@@ -108,10 +108,10 @@ def _model_report(model, *, agreement: bool) -> dict:
     from proofs.tier1 import tier1_obligations
     from proofs.tier2 import verify_model
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     tier1 = {c.obligation_id: c for c in (ob.check() for ob in tier1_obligations(model.params))}
     certs = verify_model(model, tier1=tier1)
-    verify_s = time.perf_counter() - t0
+    verify_s, verify_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     counts = collections.Counter()
     by_piece = {}
     for c in certs:
@@ -145,7 +145,7 @@ def _model_report(model, *, agreement: bool) -> dict:
                       "refuted_witness_leaves_equilibrium" if ok else "refuted_DISAGREE"] += 1
                 if _settles(params, sys_.G, sys_.weights, float(h)) is False:
                     agree["refuted_witness_does_not_settle_old_test"] += 1
-    return {"verify_s": verify_s, "counts": counts, "agreement": agree, "growth_rates": growth_rates}
+    return {"verify_s": verify_s, "verify_cpu_s": verify_cpu_s, "counts": counts, "agreement": agree, "growth_rates": growth_rates}
 
 
 def _job(job):
@@ -189,7 +189,7 @@ def main(argv=None) -> int:
     totals = collections.Counter()
     agree = collections.Counter()
     rates = []
-    times, fit_s, failures = {}, 0.0, {}
+    times, cpu_times, fit_s, failures = {}, {}, 0.0, {}
     jobs = [(i, kind, path, args.proved_pieces, args.agreement_every)
             for i, (kind, path) in enumerate([("fit", f) for f in files] + [("file", m) for m in args.model])]
     t_wall = time.perf_counter()
@@ -210,6 +210,7 @@ def main(argv=None) -> int:
         agree.update(rep["agreement"])
         rates += rep["growth_rates"]
         times[path.name] = round(rep["verify_s"], 3)
+        cpu_times[path.name] = round(rep["verify_cpu_s"], 3)
     cases = sorted({c for c, _ in totals})
     out = {
         "models": len(times),
@@ -223,6 +224,9 @@ def main(argv=None) -> int:
                                "median": float(np.median(list(times.values()))) if times else 0.0,
                                "total": round(sum(times.values()), 2)},
         "verify_s_by_model": times,
+        "verify_cpu_s_per_model": {"max": max(cpu_times.values(), default=0.0),
+                                   "median": float(np.median(list(cpu_times.values()))) if cpu_times else 0.0,
+                                   "total": round(sum(cpu_times.values()), 2)},
         "fit_s_total": round(fit_s, 2),
         "jobs": args.jobs,
         "wall_s": round(wall_s, 1),
