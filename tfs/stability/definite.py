@@ -230,6 +230,29 @@ def _leading_minor_signs(Mz) -> list | None:
     return signs
 
 
+def _lyapunov_pair(A_rational, rhs: float):
+    """(Az, Pz): A = Az / den (den > 0) and P = Pz / 2^g, P the float solution of A^T P + P A = rhs I rounded to
+    a dyadic grid (:func:`_grid_matrix`), both integer ``fmpz_mat``; None when the floats fail (or no flint)."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    flint = _flint()
+    if flint is None:
+        return None
+    Af = np.array([[float(v) for v in row] for row in A_rational])
+    if not np.all(np.isfinite(Af)):
+        return None
+    try:
+        with warnings.catch_warnings():  # an eigenvalue pair summing to ~0: the exact check decides
+            warnings.simplefilter("ignore", RuntimeWarning)
+            Pf = solve_continuous_lyapunov(Af.T, rhs * np.eye(len(A_rational)))
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    Pz = _grid_matrix(flint, Pf)
+    if Pz is None:
+        return None
+    return rational_matrix(A_rational)[0], Pz
+
+
 def unstable_by_inertia(A_rational) -> int | None:
     """The number of eigenvalues with Re > 0 of an exact rational matrix, by the inertia theorem (module
     docstring); None when the certificate is not found (then nothing is shown: the caller counts otherwise).
@@ -244,25 +267,11 @@ def unstable_by_inertia(A_rational) -> int | None:
     int or None
         The exact count (>= 0), or None.
     """
-    from scipy.linalg import solve_continuous_lyapunov
-
-    flint = _flint()
-    if flint is None:
+    pair = _lyapunov_pair(A_rational, 1.0)  # A^T P + P A = I in floats; P = Pz / 2^g
+    if pair is None:
         return None
+    Az, Pz = pair
     m = len(A_rational)
-    Af = np.array([[float(v) for v in row] for row in A_rational])
-    if not np.all(np.isfinite(Af)):
-        return None
-    try:
-        with warnings.catch_warnings():  # an eigenvalue pair summing to ~0: the exact check decides
-            warnings.simplefilter("ignore", RuntimeWarning)
-            Pf = solve_continuous_lyapunov(Af.T, np.eye(m))
-    except (ValueError, np.linalg.LinAlgError):
-        return None
-    Pz = _grid_matrix(flint, Pf)  # P = Pz / 2^g
-    if Pz is None:
-        return None
-    Az, _ = rational_matrix(A_rational)  # A = Az / den, den > 0
     X = Az.transpose() * Pz
     Q = X + X.transpose()  # a positive multiple of A^T P + P A
     if congruence_positive_definite(Q) is not True:
@@ -292,20 +301,25 @@ def blocked_rhp_count(alpha, w, tau, beta, mu) -> int | None:
     -------
     int or None
     """
+    return unstable_by_inertia(_blocked_exact(alpha, w, tau, beta, mu, 0))
+
+
+def _blocked_exact(alpha, w, tau, beta, mu, extra: int) -> list:
+    """A(alpha) exactly, in the top left of a zero matrix of size 2N + ``extra``."""
     from .exact import exact
 
     alpha, beta, mu = exact(alpha), exact(beta), exact(mu)
     w, tau = [exact(x) for x in w], [exact(t) for t in tau]
     n = len(w)
     zero = exact(0)
-    A = [[zero] * (2 * n) for _ in range(2 * n)]
+    A = [[zero] * (2 * n + extra) for _ in range(2 * n + extra)]
     for i in range(n):
         A[i][n + i] = exact(1)
         at = alpha * tau[i]
         for j in range(n):
             A[n + i][j] = -at * ((beta if i == j else zero) + mu * w[j])
         A[n + i][n + i] = -at
-    return unstable_by_inertia(A)
+    return A
 
 
 def lyapunov_hurwitz(A_rational) -> bool:
@@ -322,27 +336,12 @@ def lyapunov_hurwitz(A_rational) -> bool:
     -------
     bool
     """
-    from scipy.linalg import solve_continuous_lyapunov
-
     from .pdl import positive_definite_int
 
-    flint = _flint()
-    if flint is None:
+    pair = _lyapunov_pair(A_rational, -1.0)  # A^T P + P A = -I in floats
+    if pair is None:
         return False
-    m = len(A_rational)
-    Af = np.array([[float(v) for v in row] for row in A_rational])
-    if not np.all(np.isfinite(Af)):
-        return False
-    try:
-        with warnings.catch_warnings():  # an eigenvalue pair summing to ~0: the exact check decides
-            warnings.simplefilter("ignore", RuntimeWarning)
-            Pf = solve_continuous_lyapunov(Af.T, -np.eye(m))
-    except (ValueError, np.linalg.LinAlgError):
-        return False
-    Pz = _grid_matrix(flint, Pf)
-    if Pz is None:
-        return False
-    Az, _ = rational_matrix(A_rational)
+    Az, Pz = pair
     X = Az.transpose() * Pz
     Mz = -(X + X.transpose())  # a positive multiple of -(A^T P + P A)
     return all(positive_definite_int([[int(v) for v in row] for row in Z.tolist()]) for Z in (Pz, Mz))
@@ -385,15 +384,9 @@ def servo_lyapunov_exact(alpha, w, tau, beta, mu, kp, kd) -> bool:
     alpha, beta, mu, kp, kd = (exact(v) for v in (alpha, beta, mu, kp, kd))
     w, tau = [exact(x) for x in w], [exact(t) for t in tau]
     n = len(w)
-    zero = exact(0)
-    J = [[zero] * (2 * n + 2) for _ in range(2 * n + 2)]
+    J = _blocked_exact(alpha, w, tau, beta, mu, 2)
     for i in range(n):
-        J[i][n + i] = exact(1)
-        at = alpha * tau[i]
-        for j in range(n):
-            J[n + i][j] = -at * ((beta if i == j else zero) + mu * w[j])
-        J[n + i][n + i] = -at
-        J[n + i][2 * n] = at * mu
+        J[n + i][2 * n] = alpha * tau[i] * mu
         J[2 * n + 1][i] = kp * w[i]
     J[2 * n][2 * n + 1] = exact(1)
     J[2 * n + 1][2 * n], J[2 * n + 1][2 * n + 1] = -kp, -kd
