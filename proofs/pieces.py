@@ -43,7 +43,7 @@ from tfs.stability import exact as X
 from tfs.stability.definite import blocked_rhp_count
 from tfs.stability.jacobians import jacobian_functions
 from tfs.stability.pdl import check_pdl_cover, pdl_cover
-from tfs.stability.pieces import (INTERVAL_MAX_LEAVES, PieceSystem, blocked_matrix,
+from tfs.stability.pieces import (INTERVAL_MAX_LEAVES, PieceSystem, blocked_matrix, blocked_stack,
                                   check_interval_cover, computed_torque_rhp_counts, fit_piece_candidate,
                                   fit_piece_proved, hold_free_certificate, interval_cover, servo_decision)
 
@@ -189,7 +189,7 @@ def decide_blocked(sys: PieceSystem, *, prove: bool = True):
     # an unstable hold of the interval, decided exactly, first: it rules out every certificate below (an exact
     # one would make A(alpha) Hurwitz there), so the verdict does not depend on the order, only the time
     alphas = np.geomspace(float(a_lo), float(a_hi), SCAN_POINTS) if a_hi > a_lo else np.array([float(a_lo)])
-    re = np.linalg.eigvals(_blocked_stack(alphas, sys)).real.max(axis=1)
+    re = np.linalg.eigvals(blocked_stack(alphas, sys)).real.max(axis=1)
     order = np.argsort(-re)
     for k in order[:4]:
         if re[k] <= 0:
@@ -241,18 +241,6 @@ def decide_blocked(sys: PieceSystem, *, prove: bool = True):
            if cover.unstable_alpha is not None else "")),
         "max_re_lambda_scanned": float(re.max()),
         "subintervals_proved_float": [[float(lo), float(hi)] for lo, hi, _ in cover.proved]}, None
-
-
-def _blocked_stack(alphas: np.ndarray, sys: PieceSystem) -> np.ndarray:
-    """blocked_matrix(a, sys) for every a of ``alphas``, stacked (the same floats, computed at once)."""
-    n = sys.weights.size
-    K = sys.beta * np.eye(n) + sys.mu * np.outer(np.ones(n), sys.weights)
-    at = alphas[:, None] * sys.tau[None, :]  # alpha tau_i, as (alpha T) @ K rounds it
-    out = np.zeros((alphas.size, 2 * n, 2 * n))
-    out[:, :n, n:] = np.eye(n)
-    out[:, n:, :n] = -(at[:, :, None] * K[None])
-    out[:, n:, n:] = -at[:, :, None] * np.eye(n)[None]
-    return out
 
 
 def _refute_at(sys: PieceSystem, alpha_f: float, re_f: float, h_lo, h_hi, ev: dict):

@@ -33,8 +33,8 @@ from . import exact as X
 from .search import interval_extent, propose_interval_P, search_hold_free_u
 
 __all__ = ["PieceSystem", "HoldFreeCheck", "ServoDecision", "alpha_at_goal", "blocked_matrix", "servo_matrix",
-           "hold_free_certificate", "servo_decision", "computed_torque_rhp_counts", "fit_piece_candidate",
-           "fit_piece_proved", "PREFILTER_ALPHAS", "IntervalCover", "interval_cover", "interval_proved",
+           "blocked_stack", "hold_free_certificate", "servo_decision", "computed_torque_rhp_counts",
+           "fit_piece_candidate", "fit_piece_proved", "PREFILTER_ALPHAS", "IntervalCover", "interval_cover", "interval_proved",
            "check_interval_cover", "INTERVAL_MAX_LEAVES", "INTERVAL_SHRINK_TRIES", "INTERVAL_SAFETY"]
 
 
@@ -147,6 +147,19 @@ def blocked_matrix(alpha: float, sys: PieceSystem) -> np.ndarray:
     T = np.diag(sys.tau)
     K = sys.beta * np.eye(n) + sys.mu * np.outer(np.ones(n), sys.weights)
     return np.block([[np.zeros((n, n)), np.eye(n)], [-alpha * T @ K, -alpha * T]])
+
+
+def blocked_stack(alphas: np.ndarray, sys: PieceSystem) -> np.ndarray:
+    """:func:`blocked_matrix` for every alpha of ``alphas`` (shape (M,)), stacked (M, 2N, 2N): the same floats,
+    computed at once."""
+    n = sys.weights.size
+    K = sys.beta * np.eye(n) + sys.mu * np.outer(np.ones(n), sys.weights)
+    at = alphas[:, None] * sys.tau[None, :]  # alpha tau_i, as (alpha T) @ K rounds it
+    out = np.zeros((alphas.size, 2 * n, 2 * n))
+    out[:, :n, n:] = np.eye(n)
+    out[:, n:, :n] = -(at[:, :, None] * K[None])
+    out[:, n:, n:] = -at[:, :, None] * np.eye(n)[None]
+    return out
 
 
 def servo_matrix(sys: PieceSystem, gains: ServoGains) -> np.ndarray:
