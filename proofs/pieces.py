@@ -40,9 +40,10 @@ import sympy as sp
 
 from tfs.params import SERVO_GAINS, ServoGains
 from tfs.stability import exact as X
+from tfs.stability.definite import blocked_rhp_count
 from tfs.stability.jacobians import jacobian_functions
 from tfs.stability.pdl import check_pdl_cover, pdl_cover
-from tfs.stability.pieces import (INTERVAL_MAX_LEAVES, PieceSystem, blocked_matrix,
+from tfs.stability.pieces import (INTERVAL_MAX_LEAVES, PieceSystem, blocked_matrix, blocked_stack,
                                   check_interval_cover, computed_torque_rhp_counts, fit_piece_candidate,
                                   fit_piece_proved, hold_free_certificate, interval_cover, servo_decision)
 
@@ -188,7 +189,7 @@ def decide_blocked(sys: PieceSystem, *, prove: bool = True):
     # an unstable hold of the interval, decided exactly, first: it rules out every certificate below (an exact
     # one would make A(alpha) Hurwitz there), so the verdict does not depend on the order, only the time
     alphas = np.geomspace(float(a_lo), float(a_hi), SCAN_POINTS) if a_hi > a_lo else np.array([float(a_lo)])
-    re = np.array([np.linalg.eigvals(blocked_matrix(a, sys)).real.max() for a in alphas])
+    re = np.linalg.eigvals(blocked_stack(alphas, sys)).real.max(axis=1)
     order = np.argsort(-re)
     for k in order[:4]:
         if re[k] <= 0:
@@ -247,7 +248,9 @@ def _refute_at(sys: PieceSystem, alpha_f: float, re_f: float, h_lo, h_hi, ev: di
 
     The witness is a short rational alpha* (alpha_f to 24 bits) checked exactly to lie in the hold interval's
     alpha range [alpha_lo, alpha_hi] (alpha(h) is continuous on the hold interval, so some hold h* of it has
-    alpha(h*) = alpha*), with Routh's count > 0 on the exact characteristic polynomial at alpha*; ``hold_rad`` is
+    alpha(h*) = alpha*), with an exact count > 0 of A(alpha*)'s eigenvalues with Re > 0 (the inertia theorem,
+    :func:`tfs.stability.definite.blocked_rhp_count`, else Routh's count on the exact characteristic polynomial:
+    the same number); ``hold_rad`` is
     h* in floats. (The exact alpha of a float hold has ~280-bit terms: Routh on it costs 6x more.) Where alpha*
     falls outside the range, the float hold's exact alpha is used instead."""
     a_lo, a_hi, _ = _alpha_range(sys)
@@ -263,7 +266,9 @@ def _refute_at(sys: PieceSystem, alpha_f: float, re_f: float, h_lo, h_hi, ev: di
             return None
         alpha = _alpha_of_hold(sys, X.exact(h))
         exact_kind = "hold"
-    n_rhp = X.routh_rhp_count(X.blocked_charpoly(alpha, sys.weights, sys.tau, sys.beta, sys.mu))
+    n_rhp = blocked_rhp_count(alpha, sys.weights, sys.tau, sys.beta, sys.mu)  # the inertia theorem, exact
+    if n_rhp is None:  # no inertia certificate found: Routh's count (the same number, slower)
+        n_rhp = X.routh_rhp_count(X.blocked_charpoly(alpha, sys.weights, sys.tau, sys.beta, sys.mu))
     if not n_rhp:
         return None
     hold = float(X.exact(sys.theta_switch_rad) + X.exact(h))
