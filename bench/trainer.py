@@ -249,11 +249,80 @@ def recognise(r, refs):
 
 
 def recognition_reference(train, m, joints):
-    """The reference of exercise m for recognition and "none of these": default settings, calibrated acceptance."""
+    """The reference of exercise m for recognition and "none of these": default settings, calibrated probability
+    and the default acceptance (replaced by :func:`recognition_references`' choice in the nested runs)."""
     K = segment_count([r for r in train if r.info.correct], joints)
     Fc, Fi, gc, gi = split(train, K, joints)
     held = T.held_out(Fc, Fi, gc, gi, name=m)
     return T.calibrate(T.reference_from_features(Fc, Fi, name=m), held)
+
+
+ACCEPT_RULES = (("start", "heading"), ("start+heading",), ("shape+start+heading",))
+"""Candidate statistics of "none of these" (keys of ``Reference.accept``, :func:`tfs.trainer.matches`): each of
+start posture and heading within its own limit; their RMS within one limit; the RMS of shape, start and heading."""
+ACCEPT_QUANTILES = (0.95, 0.975, 0.99)
+"""Candidate quantiles of the inner held-out values of the exercise's own executions that a reference accepts."""
+
+
+def _group_rms(ref, f) -> dict:
+    z = ref.z(f, T.RECOGNITION_GROUPS)
+    return {g: float(np.sqrt(np.mean(z[g] ** 2))) for g in T.RECOGNITION_GROUPS}
+
+
+def _rule_value(rms: dict, key: str) -> float:
+    return float(np.sqrt(np.mean([rms[g] ** 2 for g in key.split("+")])))
+
+
+def recognition_references(train, joints):
+    """The four references of recognition, with the acceptance of "none of these" chosen inside the fold.
+
+    An inner leave-one-subject-out loop over the training subjects: references of the four exercises without
+    subject s score s's executions (recognition distance and group RMS z against each). For every candidate
+    (:data:`ACCEPT_RULES` x :data:`ACCEPT_QUANTILES`) each exercise's limits are the quantile of its own
+    executions' inner values; the candidate with the best mean of inner naming (nearest right and accepted) and
+    inner rejection (each exercise in turn left out as the unknown: its executions, nearest among the other
+    three, rejected) is chosen. Returns (references, chosen candidate)."""
+    refs = [recognition_reference([r for r in train if r.info.movement == m], m, joints) for m in MOVEMENTS]
+    rows = []  # (movement of the execution, {m: (distance, group rms)})
+    for s in sorted({r.info.subject for r in train}):
+        inner = [r for r in train if r.info.subject != s]
+        irefs = {}
+        for m in MOVEMENTS:
+            tr = [r for r in inner if r.info.movement == m]
+            K = segment_count([r for r in tr if r.info.correct], joints)
+            Fc, Fi, _, _ = split(tr, K, joints)
+            irefs[m] = T.reference_from_features(Fc, Fi, name=m)
+        for r in train:
+            if r.info.subject != s:
+                continue
+            row = {}
+            for m, ref in irefs.items():
+                f = feats(r, ref.n_segments, ref.joint_names)
+                if f is not None:
+                    a = ref.align(f)
+                    row[m] = (T.recognition_distance(ref, a), _group_rms(ref, a))
+            if row:
+                rows.append((r.info.movement, row))
+
+    def nearest(row, among):
+        c = [(row[m][0], m) for m in among if m in row]
+        return min(c)[1] if c else None
+
+    best = None
+    for rule in ACCEPT_RULES:
+        for q in ACCEPT_QUANTILES:
+            lim = {m: {k: float(np.quantile([_rule_value(row[m][1], k) for mv, row in rows if mv == m and m in row],
+                                            q)) for k in rule} for m in MOVEMENTS}
+
+            def ok(row, m):
+                return m is not None and all(_rule_value(row[m][1], k) <= lim[m][k] for k in rule)
+            named = np.mean([nearest(row, MOVEMENTS) == mv and ok(row, nearest(row, MOVEMENTS)) for mv, row in rows])
+            rej = np.mean([not ok(row, nearest(row, [m for m in MOVEMENTS if m != mv])) for mv, row in rows])
+            crit = 0.5 * (named + rej)
+            if best is None or crit > best[0] + 1e-12:
+                best = (crit, rule, q, lim)
+    _, rule, q, lim = best
+    return [replace(ref, accept=lim[ref.name]) for ref in refs], f"{'|'.join(rule)}@{q}"
 
 
 KINECT_MAP_JOINTS = tuple(f"{j}.{c}" for j in ("right_collar", "right_upper_arm", "right_forearm", "chest")
@@ -305,16 +374,13 @@ def nested(recs, n_out: int, joint_sets, norms, *, others=(), ue_adl=(), baselin
     probs, labels = [], []
     recog = Counter()
     rejected = Counter()
+    accept_rules = Counter()
     for k, test in enumerate(itertools.combinations(subjects, n_out)):
         say(f"  {label} fold {k + 1}: held out {', '.join(test)}")
         train_all = [r for r in recs if r.info.subject not in test]
-        refs = []
         for m in MOVEMENTS:
             fit = fit_fold([r for r in train_all if r.info.movement == m], m, joint_sets, norms, baselines)
             ref = fit["ref"]
-            if recognition_joints is not None:
-                refs.append(recognition_reference([r for r in train_all if r.info.movement == m], m,
-                                                  recognition_joints))
             chosen[m]["/".join(map(str, fit["cfg"]))] += 1
             pool = recs if score_recs is None else (score_recs(set(subjects) - set(test)) if callable(score_recs)
                                                     else score_recs)
@@ -346,7 +412,9 @@ def nested(recs, n_out: int, joint_sets, norms, *, others=(), ue_adl=(), baselin
                 pooled[fam][m][0].extend(vals[fam])
                 pooled[fam][m][1].extend(ys)
                 per_fold[fam][m].append(T.roc_auc(vals[fam], ys))
-        if refs:
+        if recognition_joints is not None:
+            refs, rule = recognition_references(train_all, recognition_joints)
+            accept_rules[rule] += 1
             for r in recs:
                 if r.info.subject in test:
                     name, ok = recognise(r, refs)
@@ -377,6 +445,8 @@ def nested(recs, n_out: int, joint_sets, norms, *, others=(), ue_adl=(), baselin
         out["recognition"] = round(recog["right"] / recog["n"], 4)
         out["naming"] = round(recog["named"] / recog["n"], 4)
         out["recognition_n"] = recog["n"]
+    if accept_rules:
+        out["accept_rule_chosen"] = dict(accept_rules)
     if recog["refused"]:
         out["refused"] = recog["refused"]
     if rejected["ui_prmd_n"]:
@@ -467,11 +537,13 @@ def main(argv=None) -> int:
                      label=name, recognition_joints=VICON_JOINT_SETS["arm+thorax"])
         curves[f"Vicon, {name}"] = res["_probs"]
         out[name] = strip(res)
+        say(json.dumps({name: out[name]}))
     if not args.quick:
         arm = nested(recs, 1, {"arm": ARM_DOFS_RIGHT}, list(NORMALISATIONS), others=others, ue_adl=adl_right,
                      label="arm only", recognition_joints=ARM_DOFS_RIGHT)
         out["arm_only"] = strip(arm)
         out["loso"]["none_of_these_ue_adl_arm"] = arm.get("none_of_these_ue_adl")
+        say(json.dumps({"arm_only": out["arm_only"]}))
         out["ablation"] = {}
         for norm in NORMALISATIONS:
             res = nested(recs, 1, VICON_JOINT_SETS, [norm], baselines=False, label=f"normalisation {norm}")
@@ -496,6 +568,7 @@ def main(argv=None) -> int:
                            label=f"Kinect refs {name}")
             out["kinect"][name] = {"vicon_references": strip(res_v), "vicon_references_mapped": strip(res_m),
                                    "kinect_references": strip(res_k)}
+            say(json.dumps({"kinect": {name: out["kinect"][name]}}))
             if name == "loso":
                 curves["Kinect refs on Kinect, loso"] = res_k["_probs"]
         out["ue_adl_recognition"] = ue_adl_recognition(adl)

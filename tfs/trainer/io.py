@@ -18,7 +18,7 @@ from ..model import model_from_dict
 from ..params import PAPER
 from ..recording import Recording
 from ..replay import replay
-from .recognition import MATCH_GROUPS
+from .recognition import RECOGNITION_GROUPS
 from .reference import Reference, make_reference
 from .settings import DEFAULT_TRAINER, TrainerError, TrainerSettings
 
@@ -115,10 +115,12 @@ def reference_from_dict(data: dict, *, where: str = "reference") -> Reference:
                 raise TrainerError(f"{where}: probability must be two finite numbers (slope, intercept)")
         accept = data.get("accept")
         if accept is not None:
-            if not isinstance(accept, dict) or set(accept) != set(MATCH_GROUPS) or not all(
+            if not isinstance(accept, dict) or not accept or not all(
+                    isinstance(k, str) and set(k.split("+")) <= set(RECOGNITION_GROUPS) for k in accept) or not all(
                     isinstance(v, (int, float)) and np.isfinite(v) and v > 0 for v in accept.values()):
-                raise TrainerError(f"{where}: accept must map {', '.join(MATCH_GROUPS)} to positive numbers, or be null")
-            accept = {g: float(accept[g]) for g in MATCH_GROUPS}
+                raise TrainerError(f"{where}: accept must map groups of {', '.join(RECOGNITION_GROUPS)} (or several "
+                                   "joined by '+') to positive numbers, or be null")
+            accept = {str(g): float(v) for g, v in accept.items()}
         return Reference(name=str(data["name"]), joint_names=names, n_segments=K, mean=mean, spread=spread,
                          trajectory=np.asarray(data["trajectory"], dtype=float), direction=direction,
                          s_half=data.get("s_half"), n_demos=int(data["n_demos"]),

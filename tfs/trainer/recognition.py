@@ -76,8 +76,9 @@ def recognition_distance(ref: Reference, f: Features) -> float:
 
 
 def match_z(ref: Reference, f: Features) -> dict:
-    r"""The RMS z-score of ``f`` in each of :data:`MATCH_GROUPS`: how far the recording is from the exercise in
-    its start posture and its direction of movement.
+    r"""How far ``f`` is from the exercise in the terms of the reference's acceptance: per key of ``ref.accept``
+    (default :data:`MATCH_GROUPS`), the RMS z-score of that group, or for a key joining groups with ``+`` (e.g.
+    ``"start+heading"``) the RMS over those groups of their RMS z-scores.
 
     A movement of another exercise can be near in the mean (:func:`recognition_distance`) and far in one group
     (a squat moves the arm little and in another direction: its heading is 4-5 spreads off a shoulder
@@ -92,10 +93,13 @@ def match_z(ref: Reference, f: Features) -> dict:
     Returns
     -------
     dict of str to float
-        Group to :math:`\sqrt{\overline{z_g^2}}`.
+        Key to :math:`\sqrt{\overline{z_g^2}}` (or the RMS of these over the joined groups).
     """
-    z = ref.z(f, MATCH_GROUPS)
-    return {g: float(np.sqrt(np.mean(z[g] ** 2))) for g in MATCH_GROUPS}
+    keys = tuple(ref.accept) if ref.accept else MATCH_GROUPS
+    groups = sorted({g for k in keys for g in k.split("+")})
+    z = ref.z(f, groups)
+    rms = {g: float(np.sqrt(np.mean(z[g] ** 2))) for g in groups}
+    return {k: float(np.sqrt(np.mean([rms[g] ** 2 for g in k.split("+")]))) for k in keys}
 
 
 def matches(ref: Reference, f: Features) -> bool:
@@ -115,7 +119,7 @@ def matches(ref: Reference, f: Features) -> bool:
     if ref.accept is None:
         return True
     mz = match_z(ref, f)
-    return all(mz[g] <= ref.accept[g] for g in MATCH_GROUPS)
+    return all(mz[k] <= ref.accept[k] for k in ref.accept)
 
 
 def classify(recording, references: Sequence[Reference]) -> Recognition:

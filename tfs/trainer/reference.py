@@ -344,6 +344,31 @@ def _person(recording, j: int) -> str:
     return str(who) if who else f"recording {j}"
 
 
+def _direction_aligned(F: Sequence[Features]) -> list:
+    """Closed-cycle demonstrations in the cyclic shift whose goal displacements point the way of a medoid's.
+
+    The first mean of the alignment rounds must not be a mixture of the two ends of the cycle: with one person
+    in three starting from the other end (UI-PRMD m09, s01), the mean rotation shrinks to a third and every
+    spread doubles, after which no shift fits clearly better. The medoid is the demonstration whose goals agree
+    best (cosine, in its best shift) with the others'.
+
+    Parameters
+    ----------
+    F : sequence of Features
+        The demonstrations (same joints and segment count).
+
+    Returns
+    -------
+    list of Features
+        Each in the shift (:meth:`~tfs.trainer.features.Features.shifted`) most similar to the medoid.
+    """
+    K = F[0].n_segments
+    unit = [np.array([f.shifted(j).G.ravel() / max(float(np.linalg.norm(f.G)), 1e-9) for j in range(K)]) for f in F]
+    agree = np.array([[float(np.max(u @ v[0])) for v in unit] for u in unit])
+    anchor = unit[int(np.argmax(agree.sum(axis=0)))][0]
+    return [f.shifted(int(np.argmax(u @ anchor))) for f, u in zip(F, unit)]
+
+
 def reference_from_features(correct: Sequence[Features], incorrect: Sequence[Features] = (), *, name: str,
                             settings: TrainerSettings = DEFAULT_TRAINER, provenance: dict | None = None) -> Reference:
     """The reference of already fitted features (what :func:`make_reference` does after cutting and fitting).
@@ -384,6 +409,8 @@ def reference_from_features(correct: Sequence[Features], incorrect: Sequence[Fea
     # closed cycle: the net displacement over all segments is small against the largest segment's
     ratios = [np.linalg.norm(f.G.sum(axis=0)) / max(float(np.max(np.linalg.norm(f.G, axis=1))), 1e-9) for f in F]
     cyclic = bool(n_segments >= 2 and float(np.median(ratios)) < CYCLIC_RATIO)
+    if cyclic:
+        F = _direction_aligned(F)
     mean, spread = stats(F)
     ref = Reference(name=str(name), joint_names=tuple(names), n_segments=int(n_segments), mean=mean, spread=spread,
                     trajectory=np.mean([f.trajectory for f in F], axis=0), n_demos=len(F), settings=settings,
