@@ -140,3 +140,43 @@ def test_too_short_a_recording_is_refused_with_the_guess(calibrated):
                       source="short.csv")
     with pytest.raises(T.TrainerError, match="short.csv: .*too short.*none of the references can be compared"):
         T.compare(refs["m07"], short, references=list(refs.values()))
+
+
+OFFSET = 0.6
+"""Start-posture offset of the demonstration started at the other end, in units of its way out."""
+
+
+def test_one_person_in_three_started_at_the_other_end_keeps_the_cycle():
+    c, _ = _bundled_pair()
+    f = T.features(c, 2)
+    k = int(round(f.cuts_s[1] * c.rate_hz))
+    out = c.angles_rad[:k + 1]
+    cycles = [Recording.from_array(np.vstack([out, out[::-1][1:]]) * s + o, joint_names=c.joint_names,
+                                   rate_hz=c.rate_hz, source=f"cycle {s}") for s, o in ((1.0, 0.0), (0.9, 0.05))]
+    # started at the other end, and from a posture shifted towards the others' start (UI-PRMD m09, s01)
+    apex = Recording.from_array(np.vstack([out[::-1], out[1:]]) + OFFSET * (out[0] - out[-1]),
+                                joint_names=c.joint_names, rate_hz=c.rate_hz, source="apex first")
+    F = [T.features(r, 2) for r in cycles + [apex]]
+    ref = T.reference_from_features(F, name="cycle")
+    assert ref.cyclic
+    # the mean goals are the demonstrations' (about 0.95 of the first's, in either cyclic order), not a
+    # mixture of the two directions
+    G0 = F[0].G.ravel()
+    assert abs(float(ref.mean["amplitude"] @ G0 / (G0 @ G0))) == pytest.approx(0.97, abs=0.05)
+
+
+def test_acceptance_of_joined_groups_and_its_file_form(calibrated, tmp_path):
+    refs, _, squat, later = calibrated
+    ref = refs["m07"]
+    f = ref.align(T.features(later, ref.n_segments, joint_names=ref.joint_names))
+    mz = T.match_z(ref, f)
+    joined = replace(ref, accept={"start+heading": 1.01 * float(np.sqrt((mz["start"] ** 2 + mz["heading"] ** 2) / 2))})
+    assert set(T.match_z(joined, f)) == {"start+heading"} and T.matches(joined, f)
+    assert not T.matches(replace(joined, accept={"start+heading": 0.99 * joined.accept["start+heading"]}), f)
+    T.save_reference(joined, tmp_path / "j.json")
+    assert T.load_reference(tmp_path / "j.json").accept == pytest.approx(joined.accept)
+    data = json.loads((tmp_path / "j.json").read_text())
+    data["accept"] = {"start+elbow": 2.0}
+    (tmp_path / "bad.json").write_text(json.dumps(data))
+    with pytest.raises(T.TrainerError, match="accept must map groups"):
+        T.load_reference(tmp_path / "bad.json")
