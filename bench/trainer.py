@@ -1,6 +1,6 @@
 """Benchmark of the Virtual Trainer (tfs.trainer) on the real datasets, nested cross-validation; prints one JSON object.
 
-    python bench/trainer.py --json [--data /work/shared/data] [--plot OUT.png] [--quick]
+    python bench/trainer.py --json [--data /work/shared/data] [--plot OUT.png] [--quick] [--part all|main|extra]
 
 **Protocol.** Every choice is made inside each outer fold by an inner leave-one-subject-out loop over the
 training subjects only: the joints (the four arm DOFs, or the arm and the thorax), the learner's l2 (1, 3, 10)
@@ -513,6 +513,9 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON object (default: also one)")
     ap.add_argument("--plot", type=Path, metavar="OUT.png", help="write the calibration curves (PNG)")
     ap.add_argument("--quick", action="store_true", help="leave-one-subject-out of the main run only")
+    ap.add_argument("--part", choices=("all", "main", "extra"), default="all",
+                    help="main: the loso and l2so runs; extra: arm only, ablation, Kinect, UE-ADL (default all; "
+                         "the two parts can run side by side)")
     args = ap.parse_args(argv)
     if not (args.data / "ui-prmd").is_dir() or not (args.data / "ue-adl").is_dir():
         print(f"bench/trainer.py: the datasets are not at {args.data} (need ui-prmd/ and ue-adl/); "
@@ -531,18 +534,18 @@ def main(argv=None) -> int:
                  "grid": {"joints": list(VICON_JOINT_SETS), "l2": list(L2S), "normalisation": list(NORMALISATIONS)}}
     curves = {}
     for name, n_out in (("loso", 1), ("l2so", 2)):
-        if args.quick and n_out == 2:
+        if (args.quick and n_out == 2) or args.part == "extra":
             continue
         res = nested(recs, n_out, VICON_JOINT_SETS, list(NORMALISATIONS), others=others, ue_adl=adl_right,
                      label=name, recognition_joints=VICON_JOINT_SETS["arm+thorax"])
         curves[f"Vicon, {name}"] = res["_probs"]
         out[name] = strip(res)
         say(json.dumps({name: out[name]}))
-    if not args.quick:
+    if not args.quick and args.part != "main":
         arm = nested(recs, 1, {"arm": ARM_DOFS_RIGHT}, list(NORMALISATIONS), others=others, ue_adl=adl_right,
                      label="arm only", recognition_joints=ARM_DOFS_RIGHT)
         out["arm_only"] = strip(arm)
-        out["loso"]["none_of_these_ue_adl_arm"] = arm.get("none_of_these_ue_adl")
+        out.setdefault("loso", {})["none_of_these_ue_adl_arm"] = arm.get("none_of_these_ue_adl")
         say(json.dumps({"arm_only": out["arm_only"]}))
         out["ablation"] = {}
         for norm in NORMALISATIONS:

@@ -35,6 +35,7 @@ from .recognition import (
 )
 from .reference import (
     CYCLIC_RATIO,
+    MIXTURE_RATIO,
     GROUPS,
     HEADING_FLOOR,
     SPREAD_FLOORS,
@@ -111,6 +112,7 @@ __all__ = [
     "SPREAD_FLOORS",
     "HEADING_FLOOR",
     "CYCLIC_RATIO",
+    "MIXTURE_RATIO",
     "GROUPS",
     "RECOGNITION_GROUPS",
     "D_HALF",

@@ -44,8 +44,8 @@ from .features import Features, features
 from .logistic import fit_logistic
 from .settings import DEFAULT_TRAINER, TrainerError, TrainerSettings
 
-__all__ = ["GROUPS", "SPREAD_FLOORS", "HEADING_FLOOR", "CYCLIC_RATIO", "Reference", "unsupervised_deviation",
-           "learned_deviation", "make_reference", "reference_from_features", "segment_count"]
+__all__ = ["GROUPS", "SPREAD_FLOORS", "HEADING_FLOOR", "CYCLIC_RATIO", "MIXTURE_RATIO", "Reference",
+           "unsupervised_deviation", "learned_deviation", "make_reference", "reference_from_features", "segment_count"]
 
 SPREAD_FLOORS = {"shape": math.radians(1.0), "amplitude": math.radians(5.0), "start": math.radians(5.0),
                  "timing": math.log(1.15)}
@@ -59,6 +59,11 @@ GROUPS = ("shape", "amplitude", "start", "timing")
 HEADING_FLOOR = 0.1
 """Smallest spread of the heading (unit vector of a segment's goal displacement over the DOFs): 0.1 is about
 6 deg of the direction of movement in joint space."""
+
+MIXTURE_RATIO = 0.5
+"""A closed cycle's aligned mean goals shorter than this fraction of the demonstrations' (median) are a mixture
+of the two ends of the cycle (one person in three started at the other end: about a third); the alignment then
+restarts from the direction of a medoid (:func:`_direction_aligned`)."""
 
 CYCLIC_RATIO = 0.25
 """A reference is a closed cycle (out and back) when its demonstrations' net displacement over all segments is
@@ -347,10 +352,9 @@ def _person(recording, j: int) -> str:
 def _direction_aligned(F: Sequence[Features]) -> list:
     """Closed-cycle demonstrations in the cyclic shift whose goal displacements point the way of a medoid's.
 
-    The first mean of the alignment rounds must not be a mixture of the two ends of the cycle: with one person
-    in three starting from the other end (UI-PRMD m09, s01), the mean rotation shrinks to a third and every
-    spread doubles, after which no shift fits clearly better. The medoid is the demonstration whose goals agree
-    best (cosine, in its best shift) with the others'.
+    With one person in three starting from the other end (UI-PRMD m09, s01) the plain mean of the demonstrations
+    is a mixture of the two directions (a third of the rotation, twice the spreads), from which no shift fits
+    clearly better. The medoid: the demonstration whose goals agree best (cosine, best shift) with the others'.
 
     Parameters
     ----------
@@ -409,25 +413,30 @@ def reference_from_features(correct: Sequence[Features], incorrect: Sequence[Fea
     # closed cycle: the net displacement over all segments is small against the largest segment's
     ratios = [np.linalg.norm(f.G.sum(axis=0)) / max(float(np.max(np.linalg.norm(f.G, axis=1))), 1e-9) for f in F]
     cyclic = bool(n_segments >= 2 and float(np.median(ratios)) < CYCLIC_RATIO)
-    if cyclic:
-        F = _direction_aligned(F)
-    mean, spread = stats(F)
-    ref = Reference(name=str(name), joint_names=tuple(names), n_segments=int(n_segments), mean=mean, spread=spread,
-                    trajectory=np.mean([f.trajectory for f in F], axis=0), n_demos=len(F), settings=settings,
-                    cyclic=cyclic, provenance=dict(provenance or {}))
-    F0 = F
-    if cyclic:
-        # demonstrations started from either end of the cycle: align them to the reference, re-average (3 rounds)
-        for _ in range(3):
-            A = [ref.align(f) for f in F0]
-            if [a.shift for a in A] == [f.shift for f in F]:
+    def aligned(FF):
+        """The reference of ``FF``, for a closed cycle after aligning ``FF`` to it (3 rounds); and ``FF``."""
+        mean, spread = stats(FF)
+        r = Reference(name=str(name), joint_names=tuple(names), n_segments=int(n_segments), mean=mean,
+                      spread=spread, trajectory=np.mean([f.trajectory for f in FF], axis=0), n_demos=len(FF),
+                      settings=settings, cyclic=cyclic, provenance=dict(provenance or {}))
+        prev = FF
+        for _ in range(3 if cyclic else 0):
+            A = [r.align(f) for f in FF]
+            if [a.shift for a in A] == [f.shift for f in prev]:
                 break
-            F = A
-            mean, spread = stats(F)
-            ref = replace(ref, mean=mean, spread=spread, trajectory=np.mean([f.trajectory for f in F], axis=0))
+            prev = A
+            mean, spread = stats(A)
+            r = replace(r, mean=mean, spread=spread, trajectory=np.mean([f.trajectory for f in A], axis=0))
+        return r, FF
+
+    ref, F0 = aligned(F)
+    if cyclic:
+        # started from either end: a plain mean that kept under MIXTURE_RATIO of the way is a mixture of both
+        if np.linalg.norm(ref.mean["amplitude"]) < MIXTURE_RATIO * np.median([np.linalg.norm(f.G) for f in F]):
+            ref, F0 = aligned(_direction_aligned(F))
+        F = [ref.align(f) for f in F0]
     Fi = [ref.align(f) for f in incorrect]
     if len(Fi) >= 2 and len(F) >= 2:
-        F = [ref.align(f) for f in F0] if cyclic else F
         Zc = np.array([_design(ref, ref.z(f)) for f in F])
         Zi = np.array([_design(ref, ref.z(f)) for f in Fi])
         X = np.vstack([Zc, Zi])
