@@ -99,12 +99,12 @@ _COUNTS: dict = {}
 def feats(r, K: int, joints):
     """:func:`tfs.trainer.features` once per recording, segment count and joints; None when it is refused."""
     key = (id(r), K, tuple(joints))
-    if key not in _FEATURES:
+    if key not in _FEATURES:  # the recording is kept with its features: its id is never reused
         try:
-            _FEATURES[key] = T.features(r, K, joint_names=joints)
+            _FEATURES[key] = (r, T.features(r, K, joint_names=joints))
         except T.TrainerError:
-            _FEATURES[key] = None
-    return _FEATURES[key]
+            _FEATURES[key] = (r, None)
+    return _FEATURES[key][1]
 
 
 def segment_count(recs, joints) -> int:
@@ -113,11 +113,11 @@ def segment_count(recs, joints) -> int:
         key = (id(r), tuple(joints))
         if key not in _COUNTS:
             try:
-                _COUNTS[key] = T.segment_count([r], joints)
+                _COUNTS[key] = (r, T.segment_count([r], joints))
             except T.TrainerError:
-                _COUNTS[key] = None
-        if _COUNTS[key] is not None:
-            counts.append(_COUNTS[key])
+                _COUNTS[key] = (r, None)
+        if _COUNTS[key][1] is not None:
+            counts.append(_COUNTS[key][1])
     vals, cnt = np.unique(counts, return_counts=True)
     return int(vals[np.argmax(cnt)])
 
@@ -355,6 +355,11 @@ def kinect_map(pairs, train_subjects):
     return apply
 
 
+def mapped(apply, recordings, train_subjects) -> list:
+    """``apply`` (:func:`kinect_map`, fitted once) to the recordings of the subjects outside ``train_subjects``."""
+    return [apply(k) for k in recordings if k.info.subject not in train_subjects]
+
+
 def fold_stats(values):
     v = np.array([x for x in values if np.isfinite(x)])
     return {"mean": round(float(v.mean()), 4), "sd": round(float(v.std(ddof=1)), 4) if v.size > 1 else 0.0,
@@ -378,12 +383,12 @@ def nested(recs, n_out: int, joint_sets, norms, *, others=(), ue_adl=(), baselin
     for k, test in enumerate(itertools.combinations(subjects, n_out)):
         say(f"  {label} fold {k + 1}: held out {', '.join(test)}")
         train_all = [r for r in recs if r.info.subject not in test]
+        pool = recs if score_recs is None else (score_recs(set(subjects) - set(test)) if callable(score_recs)
+                                                else score_recs)
         for m in MOVEMENTS:
             fit = fit_fold([r for r in train_all if r.info.movement == m], m, joint_sets, norms, baselines)
             ref = fit["ref"]
             chosen[m]["/".join(map(str, fit["cfg"]))] += 1
-            pool = recs if score_recs is None else (score_recs(set(subjects) - set(test)) if callable(score_recs)
-                                                    else score_recs)
             test_recs = [r for r in pool if r.info.subject in test and r.info.movement == m]
             vals = defaultdict(list)
             ys = []
@@ -513,9 +518,10 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON object (default: also one)")
     ap.add_argument("--plot", type=Path, metavar="OUT.png", help="write the calibration curves (PNG)")
     ap.add_argument("--quick", action="store_true", help="leave-one-subject-out of the main run only")
-    ap.add_argument("--part", choices=("all", "main", "extra"), default="all",
-                    help="main: the loso and l2so runs; extra: arm only, ablation, Kinect, UE-ADL (default all; "
-                         "the two parts can run side by side)")
+    ap.add_argument("--part", choices=("all", "main", "extra", "ablation", "kinect"), default="all",
+                    help="main: the loso and l2so runs; extra: arm only, ablation, Kinect, UE-ADL; ablation: "
+                         "arm only, ablation, UE-ADL; kinect: the Kinect runs (default all; parts can run side by "
+                         "side)")
     args = ap.parse_args(argv)
     if not (args.data / "ui-prmd").is_dir() or not (args.data / "ue-adl").is_dir():
         print(f"bench/trainer.py: the datasets are not at {args.data} (need ui-prmd/ and ue-adl/); "
@@ -541,7 +547,7 @@ def main(argv=None) -> int:
         curves[f"Vicon, {name}"] = res["_probs"]
         out[name] = strip(res)
         say(json.dumps({name: out[name]}))
-    if not args.quick and args.part != "main":
+    if not args.quick and args.part in ("all", "extra", "ablation"):
         arm = nested(recs, 1, {"arm": ARM_DOFS_RIGHT}, list(NORMALISATIONS), others=others, ue_adl=adl_right,
                      label="arm only", recognition_joints=ARM_DOFS_RIGHT)
         out["arm_only"] = strip(arm)
@@ -553,6 +559,8 @@ def main(argv=None) -> int:
             out["ablation"][norm] = {k: res[k] for k in ("auc", "ece") if k in res}
             out["ablation"][norm]["auc_folds_mean"] = {m: res["auc_folds"]["weight_space"][m]["mean"]
                                                        for m in MOVEMENTS}
+        out["ue_adl_recognition"] = ue_adl_recognition(adl)
+    if not args.quick and args.part in ("all", "extra", "kinect"):
         kin = load_prmd(args.data, "Kinect", MOVEMENTS, ARM_DOFS_RIGHT + KINECT_CHEST)
         vic_arm = [r.select(ARM_DOFS_RIGHT) for r in recs]
         kin_map = load_prmd(args.data, "Kinect", MOVEMENTS, KINECT_MAP_JOINTS)
@@ -564,8 +572,7 @@ def main(argv=None) -> int:
             res_v = nested(vic_arm, n_out, {"arm": ARM_DOFS_RIGHT}, list(NORMALISATIONS), baselines=False,
                            score_recs=kin, label=f"Vicon refs on Kinect {name}")
             res_m = nested(vic_arm, n_out, {"arm": ARM_DOFS_RIGHT}, list(NORMALISATIONS), baselines=False,
-                           score_recs=lambda train, km=kin_map: [kinect_map(pairs, train)(k) for k in km
-                                                                 if k.info.subject not in train],
+                           score_recs=lambda train, km=kin_map: mapped(kinect_map(pairs, train), km, train),
                            label=f"Vicon refs on mapped Kinect {name}")
             res_k = nested(kin, n_out, KINECT_JOINT_SETS, list(NORMALISATIONS), baselines=False,
                            label=f"Kinect refs {name}")
@@ -574,7 +581,6 @@ def main(argv=None) -> int:
             say(json.dumps({"kinect": {name: out["kinect"][name]}}))
             if name == "loso":
                 curves["Kinect refs on Kinect, loso"] = res_k["_probs"]
-        out["ue_adl_recognition"] = ue_adl_recognition(adl)
     if args.plot is not None:
         plot_reliability(curves, args.plot)
         out["plot"] = str(args.plot)
