@@ -1,16 +1,18 @@
 """Benchmark of the Virtual Trainer (tfs.trainer) on the real datasets, nested cross-validation; prints one JSON object.
 
-    python bench/trainer.py --json [--data /work/shared/data] [--plot OUT.png] [--quick] [--part all|main|extra]
+    python bench/trainer.py --json [--data /work/shared/data] [--plot OUT.png] [--quick]
+        [--part all|main|extra|ablation|kinect|ensemble]
 
 **Protocol.** Every choice is made inside each outer fold by an inner leave-one-subject-out loop over the
 training subjects only: the joints (the four arm DOFs, or the arm and the thorax), the learner's l2 (1, 3, 10)
 and, in the ``selected`` run, the normalisation (none, speed, posture, range; :class:`tfs.trainer.TrainerSettings`)
-are the ones with the best pooled inner ROC AUC; the probability's calibration (Platt scaling) and the
-acceptance distance of "none of these" are learned from the same inner held-out executions
-(:mod:`tfs.trainer.calibration`). The outer fold's held-out subject(s) are scored by the reference built from all
-training subjects with those choices. Outer folds: leave-one-subject-out (``loso``, 5 folds) and
-leave-two-subjects-out (``l2so``, 10 folds). The calibration the score uses is the therapist's side only: the
-other subjects' correct and incorrect executions (no repetition of the scored person).
+are the ones with the best pooled inner ROC AUC; the probability's calibration (Platt scaling) is learned from
+the same inner held-out executions (:mod:`tfs.trainer.calibration`), and the acceptance of "none of these" by
+its own inner loop over the four exercises' references (:func:`recognition_references`). The outer fold's
+held-out subject(s) are scored by the reference built from all training subjects with those choices. Outer
+folds: leave-one-subject-out (``loso``, 5 folds) and leave-two-subjects-out (``l2so``, 10 folds). The
+calibration the score uses is the therapist's side only: the other subjects' correct and incorrect executions
+(no repetition of the scored person).
 
 Keys (``loso`` and ``l2so`` each; mXX per exercise m07-m10 of UI-PRMD Vicon):
 
@@ -23,6 +25,10 @@ Keys (``loso`` and ``l2so`` each; mXX per exercise m07-m10 of UI-PRMD Vicon):
 - ``chosen[mXX]``: how often each configuration was chosen;
 - ``ece``, ``reliability``: expected calibration error (10 bins) and calibration curve of the probability over
   all held-out executions of m07-m10; ``brier``;
+- ``ensemble_loso``, ``ensemble_l2so`` (``--part ensemble``): ``auc`` and ``auc_folds`` of the weight-space
+  deviation averaged over all 24 configurations of the grid (each configuration's s / s_half), no inner choice;
+- ``accept_rule_chosen``: how often each "none of these" candidate (``ACCEPT_RULES`` at ``ACCEPT_QUANTILES``) was
+  chosen by the inner loop (:func:`recognition_references`);
 - ``recognition``: the nearest of the four references (all held-out executions, correct and incorrect);
   ``naming``: named right and within the reference's acceptance distance; ``none_of_these_ui_prmd``: UI-PRMD
   m01-m06 executions of the held-out subjects rejected (nearest beyond its acceptance distance, or not
@@ -355,6 +361,39 @@ def kinect_map(pairs, train_subjects):
     return apply
 
 
+def ensemble_auc(recs, n_out: int, joint_sets, norms, label="") -> dict:
+    """The outer folds with no inner choice: every configuration's reference of the training subjects scores the
+    held-out executions and the deviation is the mean of their :math:`s / s_{half}` (over the configurations
+    that learned a direction and can cut the recording). Returns the pooled AUC and the fold spread."""
+    subjects = sorted({r.info.subject for r in recs})
+    pooled = {m: ([], []) for m in MOVEMENTS}
+    per_fold = {m: [] for m in MOVEMENTS}
+    for k, test in enumerate(itertools.combinations(subjects, n_out)):
+        say(f"  {label} fold {k + 1}: held out {', '.join(test)}")
+        for m in MOVEMENTS:
+            train = [r for r in recs if r.info.subject not in test and r.info.movement == m]
+            members = []
+            for cfg in configs(joint_sets, norms):
+                joints = joint_sets[cfg[0]]
+                Fc, Fi, _, _ = split(train, segment_count([r for r in train if r.info.correct], joints), joints)
+                ref = T.reference_from_features(Fc, Fi, name=m, settings=settings_of(cfg))
+                if ref.direction is not None:
+                    members.append(ref)
+            v, y = [], []
+            for r in recs:
+                if r.info.subject in test and r.info.movement == m:
+                    xs = [T.learned_deviation(ref, ref.align(f)) / ref.s_half for ref in members
+                          if (f := feats(r, ref.n_segments, ref.joint_names)) is not None]
+                    if xs:
+                        v.append(float(np.mean(xs)))
+                        y.append(not r.info.correct)
+            pooled[m][0].extend(v)
+            pooled[m][1].extend(y)
+            per_fold[m].append(T.roc_auc(v, y))
+    return {"auc": {m: round(T.roc_auc(*pooled[m]), 4) for m in MOVEMENTS},
+            "auc_folds": {m: fold_stats(per_fold[m]) for m in MOVEMENTS}}
+
+
 def mapped(apply, recordings, train_subjects) -> list:
     """``apply`` (:func:`kinect_map`, fitted once) to the recordings of the subjects outside ``train_subjects``."""
     return [apply(k) for k in recordings if k.info.subject not in train_subjects]
@@ -518,10 +557,11 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON object (default: also one)")
     ap.add_argument("--plot", type=Path, metavar="OUT.png", help="write the calibration curves (PNG)")
     ap.add_argument("--quick", action="store_true", help="leave-one-subject-out of the main run only")
-    ap.add_argument("--part", choices=("all", "main", "extra", "ablation", "kinect"), default="all",
-                    help="main: the loso and l2so runs; extra: arm only, ablation, Kinect, UE-ADL; ablation: "
-                         "arm only, ablation, UE-ADL; kinect: the Kinect runs (default all; parts can run side by "
-                         "side)")
+    ap.add_argument("--part", choices=("all", "main", "extra", "ablation", "kinect", "ensemble"), default="all",
+                    help="main: the loso and l2so runs; extra: arm only, ablation, Kinect, UE-ADL; ablation: arm "
+                         "only, ablation, UE-ADL; kinect: the Kinect runs; ensemble: the mean over the grid's "
+                         "configurations instead of the inner choice, l2so and loso (default all: main and extra; "
+                         "parts can run side by side)")
     args = ap.parse_args(argv)
     if not (args.data / "ui-prmd").is_dir() or not (args.data / "ue-adl").is_dir():
         print(f"bench/trainer.py: the datasets are not at {args.data} (need ui-prmd/ and ue-adl/); "
@@ -539,8 +579,12 @@ def main(argv=None) -> int:
                              "normalisation; calibration and acceptance distance from the inner held-out scores",
                  "grid": {"joints": list(VICON_JOINT_SETS), "l2": list(L2S), "normalisation": list(NORMALISATIONS)}}
     curves = {}
+    if args.part == "ensemble":
+        for name, n_out in (("l2so", 2), ("loso", 1)):
+            out[f"ensemble_{name}"] = ensemble_auc(recs, n_out, VICON_JOINT_SETS, list(NORMALISATIONS), label=name)
+            say(json.dumps({f"ensemble_{name}": out[f"ensemble_{name}"]}))
     for name, n_out in (("loso", 1), ("l2so", 2)):
-        if (args.quick and n_out == 2) or args.part == "extra":
+        if (args.quick and n_out == 2) or args.part not in ("all", "main"):
             continue
         res = nested(recs, n_out, VICON_JOINT_SETS, list(NORMALISATIONS), others=others, ue_adl=adl_right,
                      label=name, recognition_joints=VICON_JOINT_SETS["arm+thorax"])
