@@ -557,9 +557,9 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON object (default: also one)")
     ap.add_argument("--plot", type=Path, metavar="OUT.png", help="write the calibration curves (PNG)")
     ap.add_argument("--quick", action="store_true", help="leave-one-subject-out of the main run only")
-    ap.add_argument("--part", choices=("all", "main", "extra", "ablation", "kinect", "ensemble"), default="all",
+    ap.add_argument("--part", choices=("all", "main", "extra", "ablation", "kinect", "kinect-refs", "ensemble"), default="all",
                     help="main: the loso and l2so runs; extra: arm only, ablation, Kinect, UE-ADL; ablation: arm "
-                         "only, ablation, UE-ADL; kinect: the Kinect runs; ensemble: the mean over the grid's "
+                         "only, ablation, UE-ADL; kinect: the Kinect runs; kinect-refs: Kinect references alone; ensemble: the mean over the grid's "
                          "configurations instead of the inner choice, l2so and loso (default all: main and extra; "
                          "parts can run side by side)")
     args = ap.parse_args(argv)
@@ -604,6 +604,13 @@ def main(argv=None) -> int:
             out["ablation"][norm]["auc_folds_mean"] = {m: res["auc_folds"]["weight_space"][m]["mean"]
                                                        for m in MOVEMENTS}
         out["ue_adl_recognition"] = ue_adl_recognition(adl)
+    if args.part == "kinect-refs":
+        kin = load_prmd(args.data, "Kinect", MOVEMENTS, ARM_DOFS_RIGHT + KINECT_CHEST)
+        for name, n_out in (("l2so", 2), ("loso", 1)):
+            res_k = nested(kin, n_out, KINECT_JOINT_SETS, list(NORMALISATIONS), baselines=False,
+                           label=f"Kinect refs {name}")
+            out.setdefault("kinect", {})[name] = {"kinect_references": strip(res_k)}
+            say(json.dumps({"kinect": {name: out["kinect"][name]}}))
     if not args.quick and args.part in ("all", "extra", "kinect"):
         kin = load_prmd(args.data, "Kinect", MOVEMENTS, ARM_DOFS_RIGHT + KINECT_CHEST)
         vic_arm = [r.select(ARM_DOFS_RIGHT) for r in recs]
