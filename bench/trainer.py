@@ -40,7 +40,8 @@ Keys (``loso`` and ``l2so`` each; mXX per exercise m07-m10 of UI-PRMD Vicon):
 - ``kinect``: Kinect m07-m10 (30 Hz): ``vicon_references`` (arm-only Vicon references of the training subjects
   scoring the held-out subjects' Kinect executions, the loader's arm columns as they are),
   ``vicon_references_mapped`` (the same after a linear map from the Kinect collar, upper-arm, forearm and chest
-  angles to the Vicon arm DOFs, learned on the training subjects' paired episodes, :func:`kinect_map`) and ``kinect_references`` (Kinect references, arm or arm and
+  angles to the Vicon arm DOFs, learned on the training subjects' paired episodes, :func:`kinect_map`) and
+  ``kinect_references`` (Kinect references, arm or arm and
   chest chosen inside), AUC per exercise LOSO and L2SO with fold spread;
 - ``ue_adl_recognition``: UE-ADL task among F, A, D, C references (other participants, default settings).
 """
@@ -557,11 +558,12 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON object (default: also one)")
     ap.add_argument("--plot", type=Path, metavar="OUT.png", help="write the calibration curves (PNG)")
     ap.add_argument("--quick", action="store_true", help="leave-one-subject-out of the main run only")
-    ap.add_argument("--part", choices=("all", "main", "extra", "ablation", "kinect", "kinect-refs", "ensemble"), default="all",
+    ap.add_argument("--part", default="all",
+                    choices=("all", "main", "extra", "ablation", "kinect", "kinect-refs", "ensemble"),
                     help="main: the loso and l2so runs; extra: arm only, ablation, Kinect, UE-ADL; ablation: arm "
-                         "only, ablation, UE-ADL; kinect: the Kinect runs; kinect-refs: Kinect references alone; ensemble: the mean over the grid's "
-                         "configurations instead of the inner choice, l2so and loso (default all: main and extra; "
-                         "parts can run side by side)")
+                         "only, ablation, UE-ADL; kinect: the Kinect runs; kinect-refs: Kinect references alone; "
+                         "ensemble: the mean over the grid's configurations instead of the inner choice, l2so and "
+                         "loso (default all: main and extra; parts can run side by side)")
     args = ap.parse_args(argv)
     if not (args.data / "ui-prmd").is_dir() or not (args.data / "ue-adl").is_dir():
         print(f"bench/trainer.py: the datasets are not at {args.data} (need ui-prmd/ and ue-adl/); "
