@@ -1,16 +1,18 @@
 """Benchmark of the Virtual Trainer (tfs.trainer) on the real datasets, nested cross-validation; prints one JSON object.
 
     python bench/trainer.py --json [--data /work/shared/data] [--plot OUT.png] [--quick]
+        [--part all|main|extra|ablation|kinect|ensemble]
 
 **Protocol.** Every choice is made inside each outer fold by an inner leave-one-subject-out loop over the
 training subjects only: the joints (the four arm DOFs, or the arm and the thorax), the learner's l2 (1, 3, 10)
 and, in the ``selected`` run, the normalisation (none, speed, posture, range; :class:`tfs.trainer.TrainerSettings`)
-are the ones with the best pooled inner ROC AUC; the probability's calibration (Platt scaling) and the
-acceptance distance of "none of these" are learned from the same inner held-out executions
-(:mod:`tfs.trainer.calibration`). The outer fold's held-out subject(s) are scored by the reference built from all
-training subjects with those choices. Outer folds: leave-one-subject-out (``loso``, 5 folds) and
-leave-two-subjects-out (``l2so``, 10 folds). The calibration the score uses is the therapist's side only: the
-other subjects' correct and incorrect executions (no repetition of the scored person).
+are the ones with the best pooled inner ROC AUC; the probability's calibration (Platt scaling) is learned from
+the same inner held-out executions (:mod:`tfs.trainer.calibration`), and the acceptance of "none of these" by
+its own inner loop over the four exercises' references (:func:`recognition_references`). The outer fold's
+held-out subject(s) are scored by the reference built from all training subjects with those choices. Outer
+folds: leave-one-subject-out (``loso``, 5 folds) and leave-two-subjects-out (``l2so``, 10 folds). The
+calibration the score uses is the therapist's side only: the other subjects' correct and incorrect executions
+(no repetition of the scored person).
 
 Keys (``loso`` and ``l2so`` each; mXX per exercise m07-m10 of UI-PRMD Vicon):
 
@@ -23,6 +25,10 @@ Keys (``loso`` and ``l2so`` each; mXX per exercise m07-m10 of UI-PRMD Vicon):
 - ``chosen[mXX]``: how often each configuration was chosen;
 - ``ece``, ``reliability``: expected calibration error (10 bins) and calibration curve of the probability over
   all held-out executions of m07-m10; ``brier``;
+- ``ensemble_loso``, ``ensemble_l2so`` (``--part ensemble``): ``auc`` and ``auc_folds`` of the weight-space
+  deviation averaged over all 24 configurations of the grid (each configuration's s / s_half), no inner choice;
+- ``accept_rule_chosen``: how often each "none of these" candidate (``ACCEPT_RULES`` at ``ACCEPT_QUANTILES``) was
+  chosen by the inner loop (:func:`recognition_references`);
 - ``recognition``: the nearest of the four references (all held-out executions, correct and incorrect);
   ``naming``: named right and within the reference's acceptance distance; ``none_of_these_ui_prmd``: UI-PRMD
   m01-m06 executions of the held-out subjects rejected (nearest beyond its acceptance distance, or not
@@ -34,7 +40,8 @@ Keys (``loso`` and ``l2so`` each; mXX per exercise m07-m10 of UI-PRMD Vicon):
 - ``kinect``: Kinect m07-m10 (30 Hz): ``vicon_references`` (arm-only Vicon references of the training subjects
   scoring the held-out subjects' Kinect executions, the loader's arm columns as they are),
   ``vicon_references_mapped`` (the same after a linear map from the Kinect collar, upper-arm, forearm and chest
-  angles to the Vicon arm DOFs, learned on the training subjects' paired episodes, :func:`kinect_map`) and ``kinect_references`` (Kinect references, arm or arm and
+  angles to the Vicon arm DOFs, learned on the training subjects' paired episodes, :func:`kinect_map`) and
+  ``kinect_references`` (Kinect references, arm or arm and
   chest chosen inside), AUC per exercise LOSO and L2SO with fold spread;
 - ``ue_adl_recognition``: UE-ADL task among F, A, D, C references (other participants, default settings).
 """
@@ -99,12 +106,12 @@ _COUNTS: dict = {}
 def feats(r, K: int, joints):
     """:func:`tfs.trainer.features` once per recording, segment count and joints; None when it is refused."""
     key = (id(r), K, tuple(joints))
-    if key not in _FEATURES:
+    if key not in _FEATURES:  # the recording is kept with its features: its id is never reused
         try:
-            _FEATURES[key] = T.features(r, K, joint_names=joints)
+            _FEATURES[key] = (r, T.features(r, K, joint_names=joints))
         except T.TrainerError:
-            _FEATURES[key] = None
-    return _FEATURES[key]
+            _FEATURES[key] = (r, None)
+    return _FEATURES[key][1]
 
 
 def segment_count(recs, joints) -> int:
@@ -113,11 +120,11 @@ def segment_count(recs, joints) -> int:
         key = (id(r), tuple(joints))
         if key not in _COUNTS:
             try:
-                _COUNTS[key] = T.segment_count([r], joints)
+                _COUNTS[key] = (r, T.segment_count([r], joints))
             except T.TrainerError:
-                _COUNTS[key] = None
-        if _COUNTS[key] is not None:
-            counts.append(_COUNTS[key])
+                _COUNTS[key] = (r, None)
+        if _COUNTS[key][1] is not None:
+            counts.append(_COUNTS[key][1])
     vals, cnt = np.unique(counts, return_counts=True)
     return int(vals[np.argmax(cnt)])
 
@@ -249,11 +256,80 @@ def recognise(r, refs):
 
 
 def recognition_reference(train, m, joints):
-    """The reference of exercise m for recognition and "none of these": default settings, calibrated acceptance."""
+    """The reference of exercise m for recognition and "none of these": default settings, calibrated probability
+    and the default acceptance (replaced by :func:`recognition_references`' choice in the nested runs)."""
     K = segment_count([r for r in train if r.info.correct], joints)
     Fc, Fi, gc, gi = split(train, K, joints)
     held = T.held_out(Fc, Fi, gc, gi, name=m)
     return T.calibrate(T.reference_from_features(Fc, Fi, name=m), held)
+
+
+ACCEPT_RULES = (("start", "heading"), ("start+heading",), ("shape+start+heading",))
+"""Candidate statistics of "none of these" (keys of ``Reference.accept``, :func:`tfs.trainer.matches`): each of
+start posture and heading within its own limit; their RMS within one limit; the RMS of shape, start and heading."""
+ACCEPT_QUANTILES = (0.95, 0.975, 0.99)
+"""Candidate quantiles of the inner held-out values of the exercise's own executions that a reference accepts."""
+
+
+def _group_rms(ref, f) -> dict:
+    z = ref.z(f, T.RECOGNITION_GROUPS)
+    return {g: float(np.sqrt(np.mean(z[g] ** 2))) for g in T.RECOGNITION_GROUPS}
+
+
+def _rule_value(rms: dict, key: str) -> float:
+    return float(np.sqrt(np.mean([rms[g] ** 2 for g in key.split("+")])))
+
+
+def recognition_references(train, joints):
+    """The four references of recognition, with the acceptance of "none of these" chosen inside the fold.
+
+    An inner leave-one-subject-out loop over the training subjects: references of the four exercises without
+    subject s score s's executions (recognition distance and group RMS z against each). For every candidate
+    (:data:`ACCEPT_RULES` x :data:`ACCEPT_QUANTILES`) each exercise's limits are the quantile of its own
+    executions' inner values; the candidate with the best mean of inner naming (nearest right and accepted) and
+    inner rejection (each exercise in turn left out as the unknown: its executions, nearest among the other
+    three, rejected) is chosen. Returns (references, chosen candidate)."""
+    refs = [recognition_reference([r for r in train if r.info.movement == m], m, joints) for m in MOVEMENTS]
+    rows = []  # (movement of the execution, {m: (distance, group rms)})
+    for s in sorted({r.info.subject for r in train}):
+        inner = [r for r in train if r.info.subject != s]
+        irefs = {}
+        for m in MOVEMENTS:
+            tr = [r for r in inner if r.info.movement == m]
+            K = segment_count([r for r in tr if r.info.correct], joints)
+            Fc, Fi, _, _ = split(tr, K, joints)
+            irefs[m] = T.reference_from_features(Fc, Fi, name=m)
+        for r in train:
+            if r.info.subject != s:
+                continue
+            row = {}
+            for m, ref in irefs.items():
+                f = feats(r, ref.n_segments, ref.joint_names)
+                if f is not None:
+                    a = ref.align(f)
+                    row[m] = (T.recognition_distance(ref, a), _group_rms(ref, a))
+            if row:
+                rows.append((r.info.movement, row))
+
+    def nearest(row, among):
+        c = [(row[m][0], m) for m in among if m in row]
+        return min(c)[1] if c else None
+
+    best = None
+    for rule in ACCEPT_RULES:
+        for q in ACCEPT_QUANTILES:
+            lim = {m: {k: float(np.quantile([_rule_value(row[m][1], k) for mv, row in rows if mv == m and m in row],
+                                            q)) for k in rule} for m in MOVEMENTS}
+
+            def ok(row, m):
+                return m is not None and all(_rule_value(row[m][1], k) <= lim[m][k] for k in rule)
+            named = np.mean([nearest(row, MOVEMENTS) == mv and ok(row, nearest(row, MOVEMENTS)) for mv, row in rows])
+            rej = np.mean([not ok(row, nearest(row, [m for m in MOVEMENTS if m != mv])) for mv, row in rows])
+            crit = 0.5 * (named + rej)
+            if best is None or crit > best[0] + 1e-12:
+                best = (crit, rule, q, lim)
+    _, rule, q, lim = best
+    return [replace(ref, accept=lim[ref.name]) for ref in refs], f"{'|'.join(rule)}@{q}"
 
 
 KINECT_MAP_JOINTS = tuple(f"{j}.{c}" for j in ("right_collar", "right_upper_arm", "right_forearm", "chest")
@@ -286,6 +362,44 @@ def kinect_map(pairs, train_subjects):
     return apply
 
 
+def ensemble_auc(recs, n_out: int, joint_sets, norms, label="") -> dict:
+    """The outer folds with no inner choice: every configuration's reference of the training subjects scores the
+    held-out executions and the deviation is the mean of their :math:`s / s_{half}` (over the configurations
+    that learned a direction and can cut the recording). Returns the pooled AUC and the fold spread."""
+    subjects = sorted({r.info.subject for r in recs})
+    pooled = {m: ([], []) for m in MOVEMENTS}
+    per_fold = {m: [] for m in MOVEMENTS}
+    for k, test in enumerate(itertools.combinations(subjects, n_out)):
+        say(f"  {label} fold {k + 1}: held out {', '.join(test)}")
+        for m in MOVEMENTS:
+            train = [r for r in recs if r.info.subject not in test and r.info.movement == m]
+            members = []
+            for cfg in configs(joint_sets, norms):
+                joints = joint_sets[cfg[0]]
+                Fc, Fi, _, _ = split(train, segment_count([r for r in train if r.info.correct], joints), joints)
+                ref = T.reference_from_features(Fc, Fi, name=m, settings=settings_of(cfg))
+                if ref.direction is not None:
+                    members.append(ref)
+            v, y = [], []
+            for r in recs:
+                if r.info.subject in test and r.info.movement == m:
+                    xs = [T.learned_deviation(ref, ref.align(f)) / ref.s_half for ref in members
+                          if (f := feats(r, ref.n_segments, ref.joint_names)) is not None]
+                    if xs:
+                        v.append(float(np.mean(xs)))
+                        y.append(not r.info.correct)
+            pooled[m][0].extend(v)
+            pooled[m][1].extend(y)
+            per_fold[m].append(T.roc_auc(v, y))
+    return {"auc": {m: round(T.roc_auc(*pooled[m]), 4) for m in MOVEMENTS},
+            "auc_folds": {m: fold_stats(per_fold[m]) for m in MOVEMENTS}}
+
+
+def mapped(apply, recordings, train_subjects) -> list:
+    """``apply`` (:func:`kinect_map`, fitted once) to the recordings of the subjects outside ``train_subjects``."""
+    return [apply(k) for k in recordings if k.info.subject not in train_subjects]
+
+
 def fold_stats(values):
     v = np.array([x for x in values if np.isfinite(x)])
     return {"mean": round(float(v.mean()), 4), "sd": round(float(v.std(ddof=1)), 4) if v.size > 1 else 0.0,
@@ -305,19 +419,16 @@ def nested(recs, n_out: int, joint_sets, norms, *, others=(), ue_adl=(), baselin
     probs, labels = [], []
     recog = Counter()
     rejected = Counter()
+    accept_rules = Counter()
     for k, test in enumerate(itertools.combinations(subjects, n_out)):
         say(f"  {label} fold {k + 1}: held out {', '.join(test)}")
         train_all = [r for r in recs if r.info.subject not in test]
-        refs = []
+        pool = recs if score_recs is None else (score_recs(set(subjects) - set(test)) if callable(score_recs)
+                                                else score_recs)
         for m in MOVEMENTS:
             fit = fit_fold([r for r in train_all if r.info.movement == m], m, joint_sets, norms, baselines)
             ref = fit["ref"]
-            if recognition_joints is not None:
-                refs.append(recognition_reference([r for r in train_all if r.info.movement == m], m,
-                                                  recognition_joints))
             chosen[m]["/".join(map(str, fit["cfg"]))] += 1
-            pool = recs if score_recs is None else (score_recs(set(subjects) - set(test)) if callable(score_recs)
-                                                    else score_recs)
             test_recs = [r for r in pool if r.info.subject in test and r.info.movement == m]
             vals = defaultdict(list)
             ys = []
@@ -346,7 +457,9 @@ def nested(recs, n_out: int, joint_sets, norms, *, others=(), ue_adl=(), baselin
                 pooled[fam][m][0].extend(vals[fam])
                 pooled[fam][m][1].extend(ys)
                 per_fold[fam][m].append(T.roc_auc(vals[fam], ys))
-        if refs:
+        if recognition_joints is not None:
+            refs, rule = recognition_references(train_all, recognition_joints)
+            accept_rules[rule] += 1
             for r in recs:
                 if r.info.subject in test:
                     name, ok = recognise(r, refs)
@@ -377,6 +490,8 @@ def nested(recs, n_out: int, joint_sets, norms, *, others=(), ue_adl=(), baselin
         out["recognition"] = round(recog["right"] / recog["n"], 4)
         out["naming"] = round(recog["named"] / recog["n"], 4)
         out["recognition_n"] = recog["n"]
+    if accept_rules:
+        out["accept_rule_chosen"] = dict(accept_rules)
     if recog["refused"]:
         out["refused"] = recog["refused"]
     if rejected["ui_prmd_n"]:
@@ -443,6 +558,12 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON object (default: also one)")
     ap.add_argument("--plot", type=Path, metavar="OUT.png", help="write the calibration curves (PNG)")
     ap.add_argument("--quick", action="store_true", help="leave-one-subject-out of the main run only")
+    ap.add_argument("--part", default="all",
+                    choices=("all", "main", "extra", "ablation", "kinect", "kinect-refs", "ensemble"),
+                    help="main: the loso and l2so runs; extra: arm only, ablation, Kinect, UE-ADL; ablation: arm "
+                         "only, ablation, UE-ADL; kinect: the Kinect runs; kinect-refs: Kinect references alone; "
+                         "ensemble: the mean over the grid's configurations instead of the inner choice, l2so and "
+                         "loso (default all: main and extra; parts can run side by side)")
     args = ap.parse_args(argv)
     if not (args.data / "ui-prmd").is_dir() or not (args.data / "ue-adl").is_dir():
         print(f"bench/trainer.py: the datasets are not at {args.data} (need ui-prmd/ and ue-adl/); "
@@ -460,24 +581,39 @@ def main(argv=None) -> int:
                              "normalisation; calibration and acceptance distance from the inner held-out scores",
                  "grid": {"joints": list(VICON_JOINT_SETS), "l2": list(L2S), "normalisation": list(NORMALISATIONS)}}
     curves = {}
+    if args.part == "ensemble":
+        for name, n_out in (("l2so", 2), ("loso", 1)):
+            out[f"ensemble_{name}"] = ensemble_auc(recs, n_out, VICON_JOINT_SETS, list(NORMALISATIONS), label=name)
+            say(json.dumps({f"ensemble_{name}": out[f"ensemble_{name}"]}))
     for name, n_out in (("loso", 1), ("l2so", 2)):
-        if args.quick and n_out == 2:
+        if (args.quick and n_out == 2) or args.part not in ("all", "main"):
             continue
         res = nested(recs, n_out, VICON_JOINT_SETS, list(NORMALISATIONS), others=others, ue_adl=adl_right,
                      label=name, recognition_joints=VICON_JOINT_SETS["arm+thorax"])
         curves[f"Vicon, {name}"] = res["_probs"]
         out[name] = strip(res)
-    if not args.quick:
+        say(json.dumps({name: out[name]}))
+    if not args.quick and args.part in ("all", "extra", "ablation"):
         arm = nested(recs, 1, {"arm": ARM_DOFS_RIGHT}, list(NORMALISATIONS), others=others, ue_adl=adl_right,
                      label="arm only", recognition_joints=ARM_DOFS_RIGHT)
         out["arm_only"] = strip(arm)
-        out["loso"]["none_of_these_ue_adl_arm"] = arm.get("none_of_these_ue_adl")
+        out.setdefault("loso", {})["none_of_these_ue_adl_arm"] = arm.get("none_of_these_ue_adl")
+        say(json.dumps({"arm_only": out["arm_only"]}))
         out["ablation"] = {}
         for norm in NORMALISATIONS:
             res = nested(recs, 1, VICON_JOINT_SETS, [norm], baselines=False, label=f"normalisation {norm}")
             out["ablation"][norm] = {k: res[k] for k in ("auc", "ece") if k in res}
             out["ablation"][norm]["auc_folds_mean"] = {m: res["auc_folds"]["weight_space"][m]["mean"]
                                                        for m in MOVEMENTS}
+        out["ue_adl_recognition"] = ue_adl_recognition(adl)
+    if args.part == "kinect-refs":
+        kin = load_prmd(args.data, "Kinect", MOVEMENTS, ARM_DOFS_RIGHT + KINECT_CHEST)
+        for name, n_out in (("l2so", 2), ("loso", 1)):
+            res_k = nested(kin, n_out, KINECT_JOINT_SETS, list(NORMALISATIONS), baselines=False,
+                           label=f"Kinect refs {name}")
+            out.setdefault("kinect", {})[name] = {"kinect_references": strip(res_k)}
+            say(json.dumps({"kinect": {name: out["kinect"][name]}}))
+    if not args.quick and args.part in ("all", "extra", "kinect"):
         kin = load_prmd(args.data, "Kinect", MOVEMENTS, ARM_DOFS_RIGHT + KINECT_CHEST)
         vic_arm = [r.select(ARM_DOFS_RIGHT) for r in recs]
         kin_map = load_prmd(args.data, "Kinect", MOVEMENTS, KINECT_MAP_JOINTS)
@@ -489,16 +625,15 @@ def main(argv=None) -> int:
             res_v = nested(vic_arm, n_out, {"arm": ARM_DOFS_RIGHT}, list(NORMALISATIONS), baselines=False,
                            score_recs=kin, label=f"Vicon refs on Kinect {name}")
             res_m = nested(vic_arm, n_out, {"arm": ARM_DOFS_RIGHT}, list(NORMALISATIONS), baselines=False,
-                           score_recs=lambda train, km=kin_map: [kinect_map(pairs, train)(k) for k in km
-                                                                 if k.info.subject not in train],
+                           score_recs=lambda train, km=kin_map: mapped(kinect_map(pairs, train), km, train),
                            label=f"Vicon refs on mapped Kinect {name}")
             res_k = nested(kin, n_out, KINECT_JOINT_SETS, list(NORMALISATIONS), baselines=False,
                            label=f"Kinect refs {name}")
             out["kinect"][name] = {"vicon_references": strip(res_v), "vicon_references_mapped": strip(res_m),
                                    "kinect_references": strip(res_k)}
+            say(json.dumps({"kinect": {name: out["kinect"][name]}}))
             if name == "loso":
                 curves["Kinect refs on Kinect, loso"] = res_k["_probs"]
-        out["ue_adl_recognition"] = ue_adl_recognition(adl)
     if args.plot is not None:
         plot_reliability(curves, args.plot)
         out["plot"] = str(args.plot)
