@@ -158,6 +158,20 @@ def mid_movement_push_bench(root: Path, every: int = 1, rejoin=DEFAULT_REJOIN_RA
     return {"files": len(files), **mid_movement_summary(rows), "trials": rows}
 
 
+def real_time_factors(model, robot, jm, q0) -> dict:
+    """``rtf_4dof_tfs`` (the fitted model) and ``rtf_36dof_tfs`` (every joint driven), best of 3 runs of 10 s."""
+    def rtf(planner_factory, joint_map, q_init):
+        best = 0.0
+        for _ in range(3):
+            r = simulate(robot, joint_map, planner_factory(), duration_s=10.0, q0=q_init)  # the demo's gains
+            best = max(best, r.real_time_factor)
+        return best
+
+    qn = robot.neutral()
+    return {"rtf_4dof_tfs": rtf(lambda: TFSPlanner(model, rate_hz=CONTROL_RATE_HZ), jm, q0),
+            "rtf_36dof_tfs": rtf(lambda: _TFSAllJoints(qn, CONTROL_RATE_HZ), identity_joint_map(robot), qn)}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
@@ -168,6 +182,7 @@ def main(argv=None) -> int:
     ap.add_argument("--every", type=int, default=1, help="every N-th drinking trial (development subsets)")
     ap.add_argument("--only-mid-movement", action="store_true", help="the mid-movement push figures alone")
     ap.add_argument("--no-rejoin", action="store_true", help="switches from the plan's state (no re-anchoring)")
+    ap.add_argument("--speed-only", action="store_true", help="only the real-time factors (rtf_* keys)")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
     if args.whole_body_only:
@@ -182,6 +197,10 @@ def main(argv=None) -> int:
     jm = load_joint_map(robot).select(model.joint_names)
     q0 = jm.to_q(np.asarray(model.start), robot.neutral())
     out = {}
+    if args.speed_only:
+        out.update(real_time_factors(model, robot, jm, q0))
+        print(json.dumps(out))
+        return 0
     # tracking without push: zero-order hold vs plant integration
     track = {}
     for label, kw in {"euler_1_substep": dict(substeps=1), "euler_8_substeps": dict(substeps=8),
@@ -202,18 +221,7 @@ def main(argv=None) -> int:
         "indexed_max_deviation_deg": np.rad2deg(np.abs(exp.indexed.q_real - exp.free.q_real).max(axis=0)).tolist(),
         "saturation": exp.pushed.saturation.summary(),
     }
-    # real-time factor, one substep (the default), best of 3
-    def rtf(planner_factory, joint_map, q_init):
-        best = 0.0
-        for _ in range(3):
-            r = simulate(robot, joint_map, planner_factory(), duration_s=10.0, q0=q_init)  # the demo's gains
-            best = max(best, r.real_time_factor)
-        return best
-
-    out["rtf_4dof_tfs"] = rtf(lambda: TFSPlanner(model, rate_hz=CONTROL_RATE_HZ), jm, q0)
-    all_jm = identity_joint_map(robot)
-    qn = robot.neutral()
-    out["rtf_36dof_tfs"] = rtf(lambda: _TFSAllJoints(qn, CONTROL_RATE_HZ), all_jm, qn)
+    out.update(real_time_factors(model, robot, jm, q0))
     out["whole_body"] = whole_body(robot)
     out["mid_movement_push"] = mid_movement_push_bench(args.data, args.every)
     print(json.dumps(out, indent=None if True else 2))
