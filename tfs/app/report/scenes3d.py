@@ -131,7 +131,7 @@ def add_run_scene(sec, robot, run, scene_id: str, caption: str) -> None:
                   rate_hz=run.rate_hz, color=_COLOR_ROBOT),))
         return [(scene_embed(scene, scene_id), f"{caption} ({FRAME_RATE_HZ:g} frames/s; drag to turn the view)")]
 
-    _add(sec, f"3d view: {scene_id}", build)
+    _add(sec, f"3d view: {scene_id.removeprefix('tfs3d-scene-').replace('-', ' ')}", build)
 
 
 def add_trainer_scene(sec, demo) -> None:
