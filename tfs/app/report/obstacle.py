@@ -47,6 +47,7 @@ def stage_obstacle(report: Report, figdir: Path, model, settings) -> None:
         ax.set_xlabel("time [s]")
         ax.set_ylabel("hand to sphere surface [cm]")
         ax.legend(loc="upper right", fontsize=8)
+        fig.tight_layout()
         path = save_figure(fig, figdir / "obstacle.png")
         return kw, run, path
 
