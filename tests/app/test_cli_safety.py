@@ -10,7 +10,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -208,11 +207,16 @@ def test_a_push_that_throws_the_arm_says_so(work, capsys):
 def test_ctrl_c_during_simulate_exits_130_without_traceback(work):
     env = dict(os.environ, PYTHONPATH=os.getcwd())
     proc = subprocess.Popen([sys.executable, "-m", "tfs.app.main", "simulate", str(work / "m.json"), "-o",
-                             str(work / "o.csv"), "--settle", "300"], stderr=subprocess.PIPE, text=True, env=env,
+                             str(work / "o.csv"), "--settle", "300"], stderr=subprocess.PIPE, env=env,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # as in a terminal
-    time.sleep(4.0)  # imports and model loading take ~1.5 s; the simulation of 307 s runs for more than 10 s
+    seen = b""
+    while b"[simulate] [" not in seen:  # interrupt once the simulation's progress shows it is running
+        chunk = os.read(proc.stderr.fileno(), 256)
+        assert chunk, f"tfs simulate ended before its progress showed: {seen.decode(errors='replace')}"
+        seen += chunk
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, rest = proc.communicate(timeout=60)
+    err = seen.decode(errors="replace") + rest.decode(errors="replace")
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "tfs simulate: interrupted" in err
     assert not (work / "o.csv").exists()
