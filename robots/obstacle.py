@@ -92,12 +92,8 @@ class SphereObstacle:
 
     def clearance_m(self, theta) -> np.ndarray:
         """Distance of the frame from the sphere's surface for angles (..., n) [rad]; (...) [m], < 0 inside."""
-        th = np.asarray(theta, dtype=float)
-        out = np.empty(th.shape[:-1])
-        for idx in np.ndindex(th.shape[:-1]):
-            pin.framesForwardKinematics(self.robot.model, self._data, self.joint_map.to_q(th[idx], self._base))
-            out[idx] = np.linalg.norm(self._data.oMf[self._fid].translation - self.centre_m) - self.radius_m
-        return out
+        p = hand_position(self.robot, self.joint_map, theta, frame=self.frame, q_base=self._base)
+        return np.linalg.norm(p - self.centre_m, axis=-1) - self.radius_m
 
     def __call__(self, theta_R) -> np.ndarray:
         """The coupling term at the realised angles ``theta_R`` (n,) [rad]: C (n,) [rad/s].
